@@ -1,0 +1,304 @@
+"""Reading and writing bodies: gmsh .msh (v2 and v4), VTU, Abaqus/CalculiX .inp, XDMF.
+
+What is stored where
+--------------------
+- points and tetra / tetra10 cells: in the mesh file, every format;
+- regions: in the mesh file: gmsh physical volume groups (.msh), ``*ELSET``
+  (.inp), integer cell data ``region:<name>`` (0/1) in VTU and XDMF;
+- landmarks and node sets: in a sidecar ``<path>.modalsuper.json`` written
+  next to the mesh (mesh formats have no common place for named points);
+  `load_mesh` reads it when present. Node sets found in the mesh file itself
+  (``*NSET`` in .inp, point sets in other formats) are read as node sets too.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .body import Body
+from .validate import MeshError, check_body, orient_cells
+
+__all__ = ["load_mesh", "save", "FORMATS", "sidecar_path"]
+
+log = logging.getLogger(__name__)
+
+#: File suffix -> meshio format name (``.msh`` is written as gmsh 4.1 unless
+#: ``msh_version="2.2"`` is asked).
+FORMATS = {".msh": "gmsh", ".vtu": "vtu", ".inp": "abaqus", ".xdmf": "xdmf"}
+
+_TET = {"tetra": 4, "tetra10": 10}
+_REGION_PREFIX = "region:"
+
+
+def sidecar_path(path) -> Path:
+    """The JSON file holding a saved body's landmarks and node sets."""
+    path = Path(path)
+    return path.with_name(path.name + ".modalsuper.json")
+
+
+def _format_of(path: Path) -> str:
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise ValueError(
+            f"unsupported mesh file suffix {path.suffix!r} in {str(path)!r}; "
+            f"supported: {sorted(FORMATS)}"
+        )
+    return fmt
+
+
+def load_mesh(path, *, drop_orphans: bool = False) -> Body:
+    """Read a tetrahedral mesh file into a checked `Body`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.msh`` (gmsh v2 or v4, ASCII or binary), ``.vtu``, ``.inp`` or
+        ``.xdmf`` file. Coordinates are taken to be in metres.
+    drop_orphans : bool, optional
+        Remove nodes that belong to no tetrahedron (renumbering the rest)
+        instead of raising `MeshError`.
+
+    Returns
+    -------
+    Body
+        Tetra or tetra10 cells only; other cell types (triangles, lines,
+        vertices, ...) are dropped with a warning. Negatively oriented cells
+        are flipped and counted in a warning.
+
+    Raises
+    ------
+    FileNotFoundError
+        The path does not exist.
+    MeshError
+        The file is empty or unreadable, holds no tetrahedra, mixes tetra and
+        tetra10, or fails `check_body` (several pieces, orphan nodes, NaN
+        coordinates, degenerate cells).
+    """
+    import meshio
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"mesh file not found: {str(path)!r}")
+    fmt = _format_of(path)
+    if path.stat().st_size == 0:
+        raise MeshError(f"mesh file {str(path)!r} is empty")
+    try:
+        mesh = meshio.read(path, file_format=fmt)
+    except Exception as exc:  # meshio raises many types; keep the cause
+        raise MeshError(f"cannot read {str(path)!r} as {fmt}: {exc}") from exc
+
+    blocks = [(i, b) for i, b in enumerate(mesh.cells) if b.type in _TET]
+    dropped = {}
+    for b in mesh.cells:
+        if b.type not in _TET:
+            dropped[b.type] = dropped.get(b.type, 0) + len(b.data)
+    if not blocks:
+        raise MeshError(
+            f"{str(path)!r} holds no tetrahedra (cell types found: "
+            f"{dropped or 'none'}); a body needs tetra or tetra10 cells"
+        )
+    kinds = {b.type for _, b in blocks}
+    if len(kinds) > 1:
+        raise MeshError(f"{str(path)!r} mixes {sorted(kinds)} cells; use one element order")
+    if dropped:
+        warnings.warn(
+            f"load_mesh: dropped non-tetrahedral cells from {path.name}: {dropped}",
+            stacklevel=2,
+        )
+    cells = np.concatenate([b.data for _, b in blocks]).astype(np.int64)
+    points = np.asarray(mesh.points, dtype=np.float64)
+    if points.shape[1] == 2:
+        raise MeshError(f"{str(path)!r} is a 2-D mesh; a body needs 3-D points")
+    regions = _read_regions(mesh, blocks)
+    node_sets = {k: np.asarray(v, dtype=np.int64) for k, v in mesh.point_sets.items()}
+    landmarks = {}
+    side = sidecar_path(path)
+    if side.exists():
+        meta = json.loads(side.read_text())
+        landmarks = meta.get("landmarks", {})
+        node_sets.update(meta.get("node_sets", {}))
+
+    if drop_orphans:
+        used = np.zeros(len(points), dtype=bool)
+        used[cells.ravel()] = True
+        if not used.all():
+            new = np.cumsum(used) - 1
+            warnings.warn(f"load_mesh: dropped {int((~used).sum())} orphan node(s)", stacklevel=2)
+            points, cells = points[used], new[cells]
+            node_sets = {k: new[v[used[v]]] for k, v in node_sets.items()}
+
+    bad = ~np.all(np.isfinite(points), axis=1)
+    if bad.any():  # orientation needs finite points; report NaN first
+        raise MeshError(
+            f"{int(bad.sum())} node(s) have NaN or infinite coordinates "
+            f"(first: node {int(np.flatnonzero(bad)[0])})"
+        )
+    cells, n_flipped = orient_cells(points, cells)
+    if n_flipped:
+        warnings.warn(
+            f"load_mesh: flipped {n_flipped} negatively oriented cell(s) of {path.name}",
+            stacklevel=2,
+        )
+    body = Body(points, cells, regions=regions, landmarks=landmarks, node_sets=node_sets)
+    return check_body(body)
+
+
+def _read_regions(mesh, blocks):
+    """Named cell sets, with cell indices counted over the tetrahedral blocks only."""
+    offsets, start = {}, 0
+    for i, b in blocks:
+        offsets[i] = start
+        start += len(b.data)
+    regions = {}
+    # gmsh physical groups
+    if "gmsh:physical" in mesh.cell_data:
+        names = {int(v[0]): k for k, v in mesh.field_data.items() if int(v[1]) == 3}
+        for i, b in blocks:
+            tags = np.asarray(mesh.cell_data["gmsh:physical"][i])
+            for tag in np.unique(tags):
+                name = names.get(int(tag), f"physical_{int(tag)}")
+                idx = offsets[i] + np.flatnonzero(tags == tag)
+                regions[name] = np.concatenate([regions.get(name, []), idx]).astype(np.int64)
+    # our own masks in VTU / XDMF
+    for key, data in mesh.cell_data.items():
+        if key.startswith(_REGION_PREFIX):
+            name = key[len(_REGION_PREFIX):]
+            idx = [offsets[i] + np.flatnonzero(np.asarray(data[i]).ravel() > 0) for i, _ in blocks]
+            regions[name] = np.concatenate(idx).astype(np.int64)
+    # cell sets (Abaqus ELSET and others); meshio gives one array per block
+    for name, per_block in mesh.cell_sets.items():
+        if name.startswith("gmsh:") or name in regions:
+            continue
+        idx = [offsets[i] + np.asarray(per_block[i], dtype=np.int64) for i, _ in blocks
+               if i < len(per_block)]
+        if idx and sum(len(a) for a in idx):
+            regions[name] = np.concatenate(idx)
+    return regions
+
+
+def save(body: Body, path, *, msh_version: str = "4.1", binary: bool = False) -> Path:
+    """Write `body` to `path`; the format follows the suffix.
+
+    Parameters
+    ----------
+    body : Body
+    path : str or path-like
+        ``.msh``, ``.vtu``, ``.inp`` or ``.xdmf``.
+    msh_version : {"4.1", "2.2"}, optional
+        gmsh file format version for ``.msh``.
+    binary : bool, optional
+        Binary gmsh file (``.msh`` only); VTU and XDMF are always written
+        compressed/binary by meshio.
+
+    Returns
+    -------
+    Path
+        The mesh file written. When the body has landmarks or node sets, the
+        sidecar `sidecar_path(path)` is written too.
+    """
+    import meshio
+
+    path = Path(path)
+    fmt = _format_of(path)
+    if msh_version not in ("4.1", "2.2"):
+        raise ValueError(f"msh_version must be '4.1' or '2.2', got {msh_version!r}")
+    ctype = "tetra" if body.order == 1 else "tetra10"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == "gmsh" and msh_version == "4.1":
+        _write_msh41(body, path, ctype, binary)
+    else:
+        kwargs = {}
+        cell_data, cell_sets, field_data = {}, {}, {}
+        if fmt == "gmsh":
+            tags, field_data = _physical_tags(body)
+            cell_data = {"gmsh:physical": [tags], "gmsh:geometrical": [tags]}
+            kwargs = {"file_format": "gmsh22", "binary": binary}
+        elif fmt == "abaqus":
+            cell_sets = {k: [np.asarray(v)] for k, v in body.regions.items()}
+        else:
+            for name in body.regions:
+                cell_data[_REGION_PREFIX + name] = [body.region_mask(name).astype(np.int32)]
+        mesh = meshio.Mesh(
+            np.asarray(body.points), [(ctype, np.asarray(body.cells))],
+            cell_data=cell_data, cell_sets=cell_sets, field_data=field_data,
+        )
+        meshio.write(path, mesh, **kwargs)
+    side = sidecar_path(path)
+    if body.landmarks or body.node_sets:
+        meta = {
+            "landmarks": {k: v.tolist() for k, v in body.landmarks.items()},
+            "node_sets": {k: v.tolist() for k, v in body.node_sets.items()},
+        }
+        tmp = side.with_name(side.name + ".tmp")
+        tmp.write_text(json.dumps(meta, indent=1))
+        os.replace(tmp, side)
+    elif side.exists():
+        side.unlink()  # a stale sidecar would attach another body's landmarks
+    return path
+
+
+def _physical_tags(body: Body):
+    """One gmsh physical tag per cell; regions must not overlap in .msh files."""
+    tags = np.zeros(body.n_cells, dtype=np.int32)
+    field_data = {}
+    for k, (name, idx) in enumerate(sorted(body.regions.items()), start=1):
+        if np.any(tags[idx]):
+            raise ValueError(
+                f"region {name!r} overlaps another region; .msh files hold one "
+                "physical volume per cell (use .vtu, .xdmf or .inp)"
+            )
+        tags[idx] = k
+        field_data[name] = np.array([k, 3])
+    if (tags == 0).any():
+        free = len(field_data) + 1
+        tags[tags == 0] = free
+        if body.regions:
+            field_data["unassigned"] = np.array([free, 3])
+    return tags, field_data
+
+
+def _write_msh41(body: Body, path: Path, ctype: str, binary: bool):
+    """gmsh 4.1 ASCII writer: one discrete volume per physical group."""
+    if binary:
+        raise ValueError("binary=True is supported for msh_version='2.2' only")
+    tags, field_data = _physical_tags(body)
+    gmsh_type = 4 if ctype == "tetra" else 11
+    # VTK tetra10 -> gmsh: swap the last two edge nodes
+    perm = np.arange(body.cells.shape[1])
+    if ctype == "tetra10":
+        perm[8], perm[9] = 9, 8
+    vols = np.unique(tags)
+    names = {int(v[0]): k for k, v in field_data.items()}
+    lo, hi = body.bounds
+    lines = ["$MeshFormat", "4.1 0 8", "$EndMeshFormat"]
+    if names:
+        lines += ["$PhysicalNames", str(len(names))]
+        lines += [f'3 {t} "{n}"' for t, n in sorted(names.items())]
+        lines += ["$EndPhysicalNames"]
+    lines += ["$Entities", f"0 0 0 {len(vols)}"]
+    for v in vols:
+        phys = f"1 {v}" if int(v) in names else "0"
+        box = " ".join(repr(float(c)) for c in (*lo, *hi))
+        lines.append(f"{v} {box} {phys} 0")
+    lines += ["$EndEntities"]
+    n = body.n_points
+    lines += ["$Nodes", f"1 {n} 1 {n}", f"3 {vols[0]} 0 {n}"]
+    lines += [str(i) for i in range(1, n + 1)]
+    lines += [" ".join(repr(float(c)) for c in p) for p in body.points]
+    # element blocks are runs of equal tag, so that the cell order survives
+    starts = np.flatnonzero(np.diff(tags, prepend=-1))
+    ends = np.append(starts[1:], body.n_cells)
+    lines += ["$EndNodes", "$Elements", f"{starts.size} {body.n_cells} 1 {body.n_cells}"]
+    conn = body.cells[:, perm] + 1
+    for a, b in zip(starts, ends):
+        lines.append(f"3 {tags[a]} {gmsh_type} {b - a}")
+        lines += [f"{a + k + 1} " + " ".join(map(str, row))
+                  for k, row in enumerate(conn[a:b].tolist())]
+    lines += ["$EndElements", ""]
+    path.write_text("\n".join(lines))
