@@ -90,8 +90,8 @@ def load_mesh(path, *, drop_orphans: bool = False) -> Body:
         raise MeshError(f"mesh file {str(path)!r} is empty")
     try:
         mesh = meshio.read(path, file_format=fmt)
-    except Exception as exc:  # meshio raises many types; keep the cause
-        raise MeshError(f"cannot read {str(path)!r} as {fmt}: {exc}") from exc
+    except (Exception, SystemExit) as exc:  # meshio raises many types, or even exits
+        raise MeshError(f"cannot read {str(path)!r} as {fmt}: {exc!r}") from exc
 
     blocks = [(i, b) for i, b in enumerate(mesh.cells) if b.type in _TET]
     dropped = {}
