@@ -1,8 +1,10 @@
 """On-disk cache of expensive results, keyed by a content hash.
 
 Location, first that is set: the ``cache_dir`` argument of the caller, the
-environment variable ``MODALSUPER_CACHE_DIR``, ``$XDG_CACHE_HOME/modalsuper``,
-``~/.cache/modalsuper``. Files are written atomically (a temporary file in the
+environment variable ``MODALSUPER_CACHE_DIR``, the user cache folder
+(``$XDG_CACHE_HOME/modalsuper``, by default ``~/.cache/modalsuper``;
+``%LOCALAPPDATA%\\modalsuper\\Cache`` on Windows; ``~/Library/Caches/modalsuper``
+on macOS). Sub-folders: ``meshes/`` (built-in shapes), ``bases/`` (modal bases). Files are written atomically (a temporary file in the
 same folder, then `os.replace`), so a reader never sees half a file.
 """
 
@@ -11,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -34,11 +37,20 @@ def cache_dir(path=None, *, sub: str = "") -> Path:
     if path is None:
         path = os.environ.get(ENV_VAR)
     if path is None:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        path = os.path.join(base, "modalsuper")
+        path = _user_cache_dir()
     p = Path(path) / sub if sub else Path(path)
     p.mkdir(parents=True, exist_ok=True)
     return p
+
+
+def _user_cache_dir() -> Path:
+    """The platform's user cache folder for modalsuper."""
+    home = Path.home()
+    if sys.platform.startswith("win"):
+        return Path(os.environ.get("LOCALAPPDATA", home / "AppData" / "Local")) / "modalsuper" / "Cache"
+    if sys.platform == "darwin":
+        return home / "Library" / "Caches" / "modalsuper"
+    return Path(os.environ.get("XDG_CACHE_HOME") or home / ".cache") / "modalsuper"
 
 
 def content_hash(*parts) -> str:
@@ -83,6 +95,7 @@ class atomic_path:
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
+            os.chmod(self.tmp, 0o644)  # mkstemp makes 0600; a shared cache should be readable
             os.replace(self.tmp, self.target)
         else:
             self.tmp.unlink(missing_ok=True)
