@@ -14,6 +14,7 @@ pytestmark = pytest.mark.gmsh
 gmsh = pytest.importorskip("gmsh", reason="the built-in shapes need the optional gmsh extra")
 
 from modalsuper.geometry import Body, check_body  # noqa: E402
+from modalsuper.geometry.validate import boundary_nodes  # noqa: E402
 from modalsuper.geometry import _gmsh  # noqa: E402
 from modalsuper.geometry.shapes import (  # noqa: E402
     CAMEL_INSERT_BOX,
@@ -93,7 +94,7 @@ def check_animal(body: Body, *, insert=None, length=(2.2, 2.6), scale=1.0):
     patch = body.node_sets["wall_patch"]
     assert patch.size >= 6
     assert np.all(body.points[patch, 0] <= lo[0] + _animal.WALL_PATCH_DEPTH * scale + 1e-12)
-    assert np.isin(patch, _gmsh.boundary_nodes(body.cells)).all()
+    assert np.isin(patch, boundary_nodes(body.cells)).all()
     assert "body" in body.regions
     if insert is None:
         assert sorted(body.regions) == ["body"]
@@ -109,7 +110,7 @@ def check_animal(body: Body, *, insert=None, length=(2.2, 2.6), scale=1.0):
     vol = body.signed_volumes()[ins].sum()
     assert abs(vol - box_volume) <= TOL_VOLUME * box_volume
     # the rigid insert's nodes are interior; the sensors are in the elastic part
-    assert not np.isin(body.region_nodes("insert"), _gmsh.boundary_nodes(body.cells)).any()
+    assert not np.isin(body.region_nodes("insert"), boundary_nodes(body.cells)).any()
     for name in LANDMARKS:
         assert body.region_mask("body")[locate(body, body.landmarks[name])]
 
@@ -184,7 +185,7 @@ def test_tet10_edge_nodes_on_their_edges(horse15):
     d = np.linalg.norm(x[:, 4:, None, :] - mids[:, None, :, :], axis=-1)
     right = np.argmin(d, axis=2) == np.arange(6)
     assert right.mean() > 0.999
-    interior = np.setdiff1d(np.arange(horse15.n_points), _gmsh.boundary_nodes(horse15.cells))
+    interior = np.setdiff1d(np.arange(horse15.n_points), boundary_nodes(horse15.cells))
     inner = np.isin(horse15.cells[:, 4:], interior)
     np.testing.assert_allclose(x[:, 4:][inner], mids[inner], atol=1e-12)
 
@@ -242,7 +243,7 @@ def test_camel_random_variants(seed):
 # -- sphere and bar --------------------------------------------------------------------
 def test_sphere_p2_boundary_on_sphere():
     b = sphere(1.5, h=0.5, cache=False)
-    nodes = _gmsh.boundary_nodes(b.cells)
+    nodes = boundary_nodes(b.cells)
     r = np.linalg.norm(b.points[nodes], axis=1)
     assert np.abs(r - 1.5).max() <= TOL_EXACT * 1.5
     assert np.all(b.points[b.node_sets["wall_patch"], 0] <= -1.5 + 0.15 + 1e-12)

@@ -32,8 +32,6 @@ __all__ = [
     "gmsh_version",
     "session",
     "model_to_body",
-    "boundary_faces",
-    "boundary_nodes",
     "GMSH_TO_VTK_TET10",
     "DEBIAN_PACKAGES",
     "straighten_bad_p2",
@@ -224,62 +222,6 @@ def set_options(gmsh, options: dict) -> None:
 
 
 # -- model -> Body ---------------------------------------------------------------
-_FACE_VERTS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
-# For face (a, b, c) of _FACE_VERTS: VTK edge-node slots of its edges.
-_EDGE_SLOT = {tuple(e): 4 + k for k, e in enumerate(TET10_EDGES.tolist())}
-
-
-def _face_edge_slots():
-    out = []
-    for a, b, c in _FACE_VERTS:
-        out.append([_EDGE_SLOT[tuple(sorted(p))] for p in ((a, b), (b, c), (a, c))])
-    return np.array(out)
-
-
-_FACE_EDGES = _face_edge_slots()
-
-
-def boundary_faces(cells) -> tuple[np.ndarray, np.ndarray]:
-    """Faces of a tetrahedral mesh that belong to one cell only.
-
-    Parameters
-    ----------
-    cells : ndarray of int, shape (n_cells, 4) or (n_cells, 10)
-
-    Returns
-    -------
-    cell : ndarray of int, shape (n_faces,)
-        The cell owning each boundary face.
-    local : ndarray of int, shape (n_faces,)
-        Which face of that cell (0..3; face ``i`` is opposite vertex ``i``).
-    """
-    v = np.asarray(cells)[:, :4]
-    faces = np.sort(v[:, _FACE_VERTS].reshape(-1, 3), axis=1)
-    _, inv, counts = np.unique(faces, axis=0, return_inverse=True, return_counts=True)
-    once = np.flatnonzero(counts[inv.ravel()] == 1)
-    return once // 4, once % 4
-
-
-def boundary_nodes(cells) -> np.ndarray:
-    """Sorted indices of the nodes on the boundary surface (P2: edge nodes too).
-
-    Parameters
-    ----------
-    cells : ndarray of int, shape (n_cells, 4) or (n_cells, 10)
-
-    Returns
-    -------
-    ndarray of int
-        Sorted point indices.
-    """
-    cells = np.asarray(cells)
-    c, f = boundary_faces(cells)
-    slots = _FACE_VERTS[f]
-    if cells.shape[1] == 10:
-        slots = np.concatenate([slots, _FACE_EDGES[f]], axis=1)
-    return np.unique(cells[c[:, None], slots])
-
-
 def _check_edge_nodes(points, cells) -> None:
     """Raise `MeshError` unless the edge nodes sit on their VTK edges.
 

@@ -18,6 +18,8 @@ __all__ = [
     "face_components",
     "check_body",
     "p2_jacobian_min",
+    "boundary_faces",
+    "boundary_nodes",
     "DEGENERATE_QUALITY",
 ]
 
@@ -183,3 +185,58 @@ def check_body(body: Body) -> Body:
             f"{sorted(sizes.tolist(), reverse=True)[:10]}); a free body must be one piece"
         )
     return body
+
+
+# For face (a, b, c) of _FACES: VTK edge-node slots of its edges.
+_EDGE_SLOT = {tuple(e): 4 + k for k, e in enumerate(TET10_EDGES.tolist())}
+
+
+def _face_edge_slots():
+    out = []
+    for a, b, c in _FACES:
+        out.append([_EDGE_SLOT[tuple(sorted(p))] for p in ((a, b), (b, c), (a, c))])
+    return np.array(out)
+
+
+_FACE_EDGES = _face_edge_slots()
+
+
+def boundary_faces(cells) -> tuple[np.ndarray, np.ndarray]:
+    """Faces of a tetrahedral mesh that belong to one cell only.
+
+    Parameters
+    ----------
+    cells : ndarray of int, shape (n_cells, 4) or (n_cells, 10)
+
+    Returns
+    -------
+    cell : ndarray of int, shape (n_faces,)
+        The cell owning each boundary face.
+    local : ndarray of int, shape (n_faces,)
+        Which face of that cell (0..3; face ``i`` is opposite vertex ``i``).
+    """
+    v = np.asarray(cells)[:, :4]
+    faces = np.sort(v[:, _FACES].reshape(-1, 3), axis=1)
+    _, inv, counts = np.unique(faces, axis=0, return_inverse=True, return_counts=True)
+    once = np.flatnonzero(counts[inv.ravel()] == 1)
+    return once // 4, once % 4
+
+
+def boundary_nodes(cells) -> np.ndarray:
+    """Sorted indices of the nodes on the boundary surface (P2: edge nodes too).
+
+    Parameters
+    ----------
+    cells : ndarray of int, shape (n_cells, 4) or (n_cells, 10)
+
+    Returns
+    -------
+    ndarray of int
+        Sorted point indices.
+    """
+    cells = np.asarray(cells)
+    c, f = boundary_faces(cells)
+    slots = _FACES[f]
+    if cells.shape[1] == 10:
+        slots = np.concatenate([slots, _FACE_EDGES[f]], axis=1)
+    return np.unique(cells[c[:, None], slots])

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _gmsh
 from ..body import Body
-from ..validate import MeshError
+from ..validate import MeshError, boundary_nodes
 from ._cad import Ellipsoid
 
 __all__ = [
@@ -111,7 +111,7 @@ def locate(points, cells, x, tol: float = 1e-10) -> np.ndarray:
 
 def wall_patch(body: Body, depth: float) -> np.ndarray:
     """Boundary nodes within `depth` (m) of the body's smallest x, sorted."""
-    nodes = _gmsh.boundary_nodes(body.cells)
+    nodes = boundary_nodes(body.cells)
     x = body.points[nodes, 0]
     return nodes[x <= body.points[:, 0].min() + depth]
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import _gmsh
 from ..body import Body
-from ..validate import check_body
+from ..validate import boundary_nodes, check_body
 from ._animal import check_number, check_order
 from ._cache import cached_body
 
@@ -86,7 +86,7 @@ def sphere(R: float = 1.0, *, h: float | None = None, order: int = 2,
 
     def build():
         body = _mesh_solid(lambda occ: occ.addSphere(0.0, 0.0, 0.0, R), h, order, "sphere")
-        nodes = _gmsh.boundary_nodes(body.cells)
+        nodes = boundary_nodes(body.cells)
         pts = body.points.copy()
         r = np.linalg.norm(pts[nodes], axis=1)
         pts[nodes] *= (R / r)[:, None]
@@ -135,7 +135,7 @@ def bar(L: float = 1.0, b: float = 0.1, c: float = 0.1, *, h: float | None = Non
 
     def build():
         body = _mesh_solid(lambda occ: occ.addBox(0.0, 0.0, 0.0, L, b, c), h, order, "bar")
-        nodes = _gmsh.boundary_nodes(body.cells)
+        nodes = boundary_nodes(body.cells)
         patch = nodes[np.abs(body.points[nodes, 0]) <= 1e-12 * L]
         return body.with_node_sets(wall_patch=patch)
 
