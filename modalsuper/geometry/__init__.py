@@ -1,8 +1,12 @@
 """Bodies: tetrahedral meshes with regions and landmarks, their checks and I/O,
-and the built-in parametric shapes (horse, camel, sphere, bar)."""
+and the built-in parametric shapes (horse, camel, sphere, bar; gmsh is imported
+only when a shape is built and is not in the cache)."""
 
-from .body import Body, TET10_EDGES
+from .body import TET10_EDGES, Body
+from .io import load_mesh, save
+from .shapes import bar, camel, horse, sphere
+from .structured import box_mesh
 from .validate import MeshError, check_body, face_components, orient_cells
 
-__all__ = ["Body", "TET10_EDGES", "MeshError", "check_body", "face_components", "orient_cells"]
-from .shapes import bar, camel, horse, sphere  # noqa: E402,F401  (gmsh is imported lazily)
+__all__ = ["Body", "TET10_EDGES", "MeshError", "check_body", "face_components", "orient_cells",
+           "load_mesh", "save", "horse", "camel", "sphere", "bar", "box_mesh"]

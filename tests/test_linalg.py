@@ -1,0 +1,67 @@
+"""factorize_spd: every available backend solves like spsolve, and rejects bad input."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from modalsuper.fem import FEModel, Material
+from modalsuper.geometry.structured import box_mesh
+from modalsuper.linalg import (BACKEND_NAMES, NotPositiveDefiniteError, available_backends,
+                               factorize_spd)
+
+BACKENDS = [
+    pytest.param(k, marks=pytest.mark.skipif(k not in available_backends(),
+                                             reason=f"{k} is not installed"))
+    for k in ("cholespy", "cvxopt", "superlu")
+]
+
+
+@pytest.fixture(scope="module")
+def shifted():
+    """K - sigma M of a small P2 elastic box, sigma < 0 (SPD)."""
+    model = FEModel.from_body(box_mesh(1.0, 0.5, 0.4, n=(3, 2, 2), order=2),
+                              Material(E=1e6, nu=0.3, rho=1000.0))
+    sigma = -(2 * np.pi * 5.0) ** 2
+    return (model.K - sigma * model.M).tocsc()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_solve_matches_spsolve(shifted, backend):
+    A = shifted
+    f = factorize_spd(A, backend=backend)
+    assert f.backend == BACKEND_NAMES[backend] and f.n == A.shape[0]
+    rng = np.random.default_rng(0)
+    b = rng.normal(size=A.shape[0])
+    ref = spla.spsolve(A, b)
+    x = f.solve(b)
+    assert x.shape == b.shape
+    np.testing.assert_allclose(x, ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max())
+    B = rng.normal(size=(A.shape[0], 5))
+    X = f.solve(B)
+    assert X.shape == B.shape
+    np.testing.assert_allclose(X, spla.spsolve(A, B), rtol=1e-9, atol=1e-12 * np.abs(X).max())
+    assert np.linalg.norm(A @ X - B) <= 1e-10 * np.linalg.norm(B)
+    # Fortran-ordered and (n, 1) right-hand sides
+    np.testing.assert_allclose(f.solve(np.asfortranarray(B)), X, rtol=1e-13, atol=0)
+    assert f.solve(b[:, None]).shape == (A.shape[0], 1)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rejects_indefinite(backend):
+    A = sp.diags([4.0, -1.0, 3.0]).tocsc()
+    with pytest.raises(NotPositiveDefiniteError, match="not positive definite"):
+        factorize_spd(A, backend=backend)
+
+
+def test_default_backend_and_validation(shifted):
+    f = factorize_spd(shifted)
+    assert f.backend == BACKEND_NAMES[available_backends()[0]]
+    with pytest.raises(ValueError, match="must be symmetric"):
+        factorize_spd(sp.csc_matrix(np.array([[2.0, 1.0], [0.0, 2.0]])))
+    with pytest.raises(ValueError, match="square"):
+        factorize_spd(sp.csc_matrix(np.ones((2, 3))))
+    with pytest.raises(ValueError, match="backend must be None or one of"):
+        factorize_spd(shifted, backend="mumps")
+    with pytest.raises(ValueError, match=r"b must have shape \(%d,\)" % shifted.shape[0]):
+        f.solve(np.ones(3))
