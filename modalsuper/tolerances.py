@@ -14,3 +14,24 @@ ZERO_EIG_RTOL = 1e-10
 #: lowest elastic eigenvalue): K - sigma M is positive definite and the
 #: wanted modes lie close to the shift.
 SHIFT_FRACTION = 0.1
+
+#: Models with at most this many free DOFs are solved with dense LAPACK eigh
+#: (ARPACK needs k well below the dimension).
+DENSE_MAX_DOFS = 100
+
+#: Default bound of max |g - g_pl| / |peak| for the piecewise-linear
+#: interpolant of a smooth pulse (`modalsuper.loads`); the response is exact
+#: for the interpolant, whose impulse is made exact.
+PL_MAX_ERROR = 1e-6
+
+#: A point is inside a cell when all its barycentrics are >= -LOCATE_TOL
+#: (reference coordinates, dimensionless; `modalsuper.loads.locate`).
+LOCATE_TOL = 1e-10
+
+#: Accuracy the response kernels are tested to: error / amplitude scale
+#: (`tests/naive.amplitude_scale`) against a 100-digit mpmath evaluation.
+KERNEL_RTOL = 1e-13
+
+#: Uniform fast path (rotation recurrence re-anchored every 1024 samples)
+#: against the general kernel, relative to the largest |value| of the record.
+FAST_PATH_RTOL = 1e-12

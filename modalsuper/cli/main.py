@@ -14,7 +14,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Closed-form modal-superposition elastodynamics of free elastic bodies.",
     )
     parser.add_argument("--version", action="version", version=f"modalsuper {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    from . import modes
+
+    modes.add_parser(sub)
     return parser
 
 

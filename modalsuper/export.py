@@ -1,0 +1,57 @@
+"""Export of mode shapes for ParaView (VTU through meshio)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_modes_vtu"]
+
+
+def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
+    """Write the mesh with every mode shape as point data.
+
+    Parameters
+    ----------
+    body : Body
+        The body the basis was computed on (``basis.phi`` has ``3 * n_points`` rows).
+    basis : ModalBasis
+    path : str or path-like
+        A ``.vtu`` file.
+    rigid : bool, optional
+        Also write the columns of H0 (``rigid_<label>``).
+
+    Returns
+    -------
+    Path
+
+    Notes
+    -----
+    Elastic modes are named ``mode_001`` ... (numbered from 1), with the
+    frequency in Hz in the field data ``freq_hz`` (one value per elastic
+    mode, in the same order). In ParaView, "Warp By Vector" on a mode and an
+    animation of the scale factor shows it moving.
+    """
+    import meshio
+
+    path = Path(path)
+    if path.suffix.lower() != ".vtu":
+        raise ValueError(f"path must end in .vtu, got {str(path)!r}")
+    n = body.n_points
+    if basis.phi.shape[0] != 3 * n:
+        raise ValueError(
+            f"the basis has {basis.phi.shape[0]} DOFs but the body has 3 * {n} = {3 * n}"
+        )
+    data = {}
+    for k, num in enumerate(basis.mode_numbers):
+        data[f"mode_{int(num):03d}"] = basis.phi[:, k].reshape(n, 3)
+    if rigid:
+        for k, label in enumerate(basis.rigid_labels):
+            data[f"rigid_{label}"] = basis.phi0[:, k].reshape(n, 3)
+    ctype = "tetra" if body.order == 1 else "tetra10"
+    mesh = meshio.Mesh(np.asarray(body.points), [(ctype, np.asarray(body.cells))], point_data=data,
+                       field_data={"freq_hz": np.asarray(basis.freq, dtype=np.float64)})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meshio.write(path, mesh)
+    return path

@@ -1,0 +1,397 @@
+"""The modal basis: the null space H0 built from geometry and the elastic modes.
+
+`ModalBasis.compute(model, n_modes=... | f_max=...)` is the one expensive step
+of the method. Shapes are stored over the full DOFs of the model (``u = T q``
+already applied), so loads and sensors never need to know about constraints:
+``phi.T @ M @ phi = I`` with the full mass matrix ``M``.
+
+Numbering: elastic modes are numbered from 1 (``mode_numbers``); rigid modes
+are reported separately (``phi0``, ``rigid_labels``).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from . import tolerances as tol
+from .linalg import factorize_spd
+
+__all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass"]
+
+log = logging.getLogger(__name__)
+
+#: Columns of the effective-mass table: translations and rotations about
+#: the centre of mass.
+DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+
+
+class ModalError(ValueError):
+    """The eigen-problem does not have the structure a free body must have."""
+
+
+def _m_orthonormalize(V, M, *, against=None):
+    """M-orthonormal basis of span(V) (columns), M-orthogonal to `against`.
+
+    Two passes of classical Gram-Schmidt against `against`, then a Cholesky
+    factor of the Gram matrix (twice, for rounding), which keeps the span and
+    is exact to rounding for well-conditioned V.
+    """
+    V = np.array(V, dtype=np.float64, copy=True)
+    for _ in range(2):
+        if against is not None and against.shape[1]:
+            V -= against @ (against.T @ (M @ V))
+        G = V.T @ (M @ V)
+        G = 0.5 * (G + G.T)
+        L = np.linalg.cholesky(G)
+        V = np.linalg.solve(L, V.T).T
+    return V
+
+
+def rigid_basis(model):
+    """M-orthonormal basis of the null space H0 left free by the model's constraints.
+
+    Built from geometry: for a free body the three translations and three
+    infinitesimal rotations about the centre of mass; for a constrained body
+    only the motions the constraint leaves free.
+
+    Parameters
+    ----------
+    model : FEModel
+
+    Returns
+    -------
+    phi0 : ndarray, shape (n_dofs, n_rigid)
+        Over the full DOFs; ``phi0.T @ M @ phi0 = I``.
+    labels : tuple of str
+        The motion each column started from (``"x"``, ..., ``"rz"``).
+    """
+    R, labels = model.rigid_modes_free()
+    M = model.M
+    # Orthonormalise in the order given: translations first, so the first
+    # three columns stay pure translations (they are M-orthogonal to the
+    # rotations about the centre of mass already).
+    return _m_orthonormalize(R, M), tuple(labels)
+
+
+def effective_mass(model, phi):
+    """Effective modal mass of each mode in x, y, z, rx, ry, rz, as fractions.
+
+    For an M-orthonormal mode ``phi_k`` and a unit rigid motion ``r_d``
+    (translation, or rotation about the centre of mass), the effective mass
+    is ``(phi_k^T M r_d)^2``, divided by ``r_d^T M r_d`` (total mass, or the
+    moment of inertia about that axis) so that all modes of a complete basis
+    sum to 1.
+
+    Parameters
+    ----------
+    model : FEModel
+    phi : ndarray, shape (n_dofs, n)
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+    """
+    R = model.rigid_modes()
+    MR = model.M @ R
+    gamma = phi.T @ MR
+    return gamma**2 / np.einsum("ij,ij->j", R, MR)
+
+
+@dataclass(frozen=True, eq=False)
+class ModalBasis:
+    """Rigid and elastic modes of an `FEModel`.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (n_modes,)
+        Elastic circular frequencies, rad/s, ascending.
+    phi : ndarray, shape (n_dofs, n_modes)
+        Elastic mode shapes over the full DOFs, M-orthonormal and
+        M-orthogonal to ``phi0``.
+    phi0 : ndarray, shape (n_dofs, n_rigid)
+        M-orthonormal basis of H0.
+    rigid_labels : tuple of str
+        Motion each column of ``phi0`` was built from.
+    mode_numbers : ndarray of int, shape (n_modes,)
+        Elastic mode numbers, counted from 1 (they keep their numbers under
+        `truncated` and `band`).
+    info : dict
+        Solver name, timings (s), tolerance, shift.
+    """
+
+    omega: np.ndarray
+    phi: np.ndarray
+    phi0: np.ndarray
+    rigid_labels: tuple
+    mode_numbers: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    # -- construction ---------------------------------------------------------
+    @classmethod
+    def compute(cls, model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
+                progress=None):
+        """Solve the free-free eigenproblem of `model`.
+
+        Parameters
+        ----------
+        model : FEModel
+        n_modes : int, optional
+            Number of elastic modes (H0 always comes in addition).
+        f_max : float, optional
+            Instead of `n_modes`: every elastic mode up to `f_max` Hz.
+        tol_eig : float, optional
+            ARPACK relative tolerance (0: machine precision).
+        shift_hz : float, optional
+            The (negative) shift is ``sigma = -(2 pi shift_hz)^2``; by default
+            a tenth of an estimate of the lowest elastic frequency.
+        progress : callable, optional
+            Called with a short message at each stage (factorisation,
+            iterations).
+
+        Returns
+        -------
+        ModalBasis
+        """
+        if (n_modes is None) == (f_max is None):
+            raise ValueError("give exactly one of n_modes and f_max")
+        n_free = model.n_q
+        phi0, labels = rigid_basis(model)
+        n_rigid = phi0.shape[1]
+        max_modes = n_free - n_rigid - 1
+        if n_free <= tol.DENSE_MAX_DOFS:
+            max_modes = n_free - n_rigid
+        if n_modes is not None:
+            if int(n_modes) != n_modes or n_modes < 1:
+                raise ValueError(f"n_modes must be a positive integer, got {n_modes!r}")
+            if n_modes > max_modes:
+                raise ValueError(
+                    f"n_modes={n_modes} is more than this model allows: it has {n_free} "
+                    f"free DOFs, {n_rigid} rigid, so at most {max_modes} elastic modes "
+                    "can be computed (use a finer mesh or fewer modes)"
+                )
+        else:
+            if not np.isfinite(f_max) or f_max <= 0:
+                raise ValueError(f"f_max must be a positive frequency in Hz, got {f_max!r}")
+        say = progress or (lambda msg: None)
+        timings = {}
+        t0 = time.perf_counter()
+        K, M = model.reduced()
+        T = model.T
+        # H0 in reduced coordinates (T has full column rank, T q = phi0)
+        q0 = _reduced_rigid(model, phi0)
+        timings["reduce"] = time.perf_counter() - t0
+
+        check = K @ q0
+        scale = abs(K).sum(axis=1).max() * np.abs(q0).max()
+        if np.abs(check).max() > tol.NULL_SPACE_RTOL * scale:
+            raise ModalError(
+                "the geometric rigid motions are not in the null space of K "
+                f"(|K r| / (|K| |r|) = {np.abs(check).max() / scale:.2e}); "
+                "the stiffness matrix or the constraint is inconsistent"
+            )
+
+        lam_scale = float((K.diagonal() / M.diagonal()).max())
+        if n_free <= tol.DENSE_MAX_DOFS:
+            return cls._compute_dense(model, K, M, q0, phi0, labels, n_modes, f_max,
+                                      lam_scale, timings)
+        if shift_hz is None:
+            sigma = -tol.SHIFT_FRACTION * _lowest_estimate(model, K, M, q0, lam_scale)
+        else:
+            if shift_hz <= 0:
+                raise ValueError(f"shift_hz must be positive, got {shift_hz!r}")
+            sigma = -(2 * np.pi * shift_hz) ** 2
+        say(f"factorising K - sigma M ({K.shape[0]} DOFs)")
+        t0 = time.perf_counter()
+        A = (K - sigma * M).tocsc()
+        solver = factorize_spd(A)
+        timings["factorize"] = time.perf_counter() - t0
+        Mq0 = M @ q0
+
+        def op(x):
+            y = solver.solve(x)
+            return y - q0 @ (Mq0.T @ y)
+
+        OPinv = spla.LinearOperator(K.shape, matvec=op, dtype=np.float64)
+        rng = np.random.default_rng(0)
+        v0 = rng.standard_normal(K.shape[0])
+        v0 -= q0 @ (Mq0.T @ v0)
+
+        def solve(k):
+            say(f"Lanczos for {k} modes")
+            ncv = min(max(2 * k + 1, k + 40), K.shape[0] - n_rigid)
+            vals, vecs = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=OPinv,
+                                    v0=v0, ncv=ncv, tol=tol_eig, mode="normal")
+            order = np.argsort(vals)
+            return vals[order], vecs[:, order]
+
+        t0 = time.perf_counter()
+        if n_modes is not None:
+            vals, vecs = solve(int(n_modes))
+        else:
+            lam_max = (2 * np.pi * f_max) ** 2
+            k = min(20, max_modes)
+            while True:
+                vals, vecs = solve(k)
+                if vals[-1] > lam_max or k == max_modes:
+                    break
+                k = min(2 * k, max_modes)
+            keep = vals <= lam_max
+            if not keep.any():
+                raise ValueError(
+                    f"f_max={f_max} Hz holds no elastic mode: the lowest is "
+                    f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz"
+                )
+            vals, vecs = vals[keep], vecs[:, keep]
+        timings["lanczos"] = time.perf_counter() - t0
+        solver_name = f"shift-invert Lanczos (ARPACK) + {solver.backend}"
+        return cls._finish(model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings,
+                           {"solver": solver_name, "sigma": float(sigma), "tol_eig": float(tol_eig)})
+
+    @classmethod
+    def _compute_dense(cls, model, K, M, q0, phi0, labels, n_modes, f_max, lam_scale, timings):
+        """Small models: dense generalized eigh, then the same checks and clean-up."""
+        t0 = time.perf_counter()
+        w2, V = sla.eigh(K.toarray(), M.toarray())
+        n_rigid = q0.shape[1]
+        n_zero_all = int(np.sum(w2 < tol.ZERO_EIG_RTOL * lam_scale))
+        if n_zero_all < n_rigid:
+            raise ModalError(
+                f"only {n_zero_all} near-zero eigenvalues for a {n_rigid}-dimensional null space")
+        vals, vecs = w2[n_rigid:], V[:, n_rigid:]
+        if n_modes is not None:
+            vals, vecs = vals[:n_modes], vecs[:, :n_modes]
+        else:
+            keep = vals <= (2 * np.pi * f_max) ** 2
+            if not keep.any():
+                raise ValueError(
+                    f"f_max={f_max} Hz holds no elastic mode: the lowest is "
+                    f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz")
+            vals, vecs = vals[keep], vecs[:, keep]
+        timings["dense_eigh"] = time.perf_counter() - t0
+        return cls._finish(model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings,
+                           {"solver": "dense eigh (LAPACK)", "sigma": 0.0, "tol_eig": 0.0})
+
+    @classmethod
+    def _finish(cls, model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings, info):
+        """Mechanism check, M-orthogonalisation against H0, Rayleigh-Ritz, expansion."""
+        n_rigid = q0.shape[1]
+        n_free = K.shape[0]
+        T = model.T
+        n_zero = int(np.sum(vals < tol.ZERO_EIG_RTOL * lam_scale))
+        if n_zero:
+            raise ModalError(
+                f"{n_zero} elastic eigenvalue(s) are near zero besides the {n_rigid}-dimensional "
+                f"null space built from geometry (lowest {vals[0]:.3e} (rad/s)^2): the body has "
+                f"{n_rigid + n_zero} zero-energy motions. Likely causes: a mesh in several pieces "
+                "(each adds 6), or a constraint that leaves a mechanism"
+            )
+        t0 = time.perf_counter()
+        vecs = _m_orthonormalize(vecs, M, against=q0)
+        Kv = K @ vecs
+        Kr = vecs.T @ Kv
+        # Rayleigh-Ritz in the computed space: diagonalises clusters exactly
+        w2, Q = np.linalg.eigh(0.5 * (Kr + Kr.T))
+        vecs = vecs @ Q
+        omega = np.sqrt(np.maximum(w2, 0.0))
+        phi = vecs if T is None else np.asarray(T @ vecs)
+        timings["orthogonalize"] = time.perf_counter() - t0
+        info = {**info, "timings_s": timings, "n_dofs": int(model.n_dofs), "n_q": int(n_free)}
+        log.info("modal basis: %d elastic modes up to %.4g Hz, %s", omega.size,
+                 omega[-1] / (2 * np.pi), info["solver"])
+        return cls(omega=omega, phi=phi, phi0=phi0, rigid_labels=labels,
+                   mode_numbers=np.arange(1, omega.size + 1), info=info)
+
+    def __post_init__(self):
+        for name in ("omega", "phi", "phi0", "mode_numbers"):
+            a = np.array(getattr(self, name), copy=True)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    # -- views ------------------------------------------------------------------
+    @property
+    def freq(self) -> np.ndarray:
+        """Elastic frequencies in Hz, shape (n_modes,)."""
+        return self.omega / (2 * np.pi)
+
+    @property
+    def n_modes(self) -> int:
+        """Number of elastic modes."""
+        return self.omega.size
+
+    @property
+    def n_rigid(self) -> int:
+        """Dimension of H0."""
+        return self.phi0.shape[1]
+
+    def truncated(self, n: int) -> "ModalBasis":
+        """The first `n` elastic modes (H0 kept)."""
+        if int(n) != n or not 0 <= n <= self.n_modes:
+            raise ValueError(f"n must be an integer in 0..{self.n_modes}, got {n!r}")
+        return self._select(slice(0, int(n)))
+
+    def band(self, f_lo: float, f_hi: float) -> "ModalBasis":
+        """Elastic modes with ``f_lo <= freq <= f_hi`` (Hz); H0 kept."""
+        if not f_lo <= f_hi:
+            raise ValueError(f"band needs f_lo <= f_hi, got f_lo={f_lo!r}, f_hi={f_hi!r}")
+        sel = np.flatnonzero((self.freq >= f_lo) & (self.freq <= f_hi))
+        if sel.size == 0:
+            raise ValueError(
+                f"the band [{f_lo}, {f_hi}] Hz holds no mode; modes span "
+                f"{self.freq[0]:.6g}..{self.freq[-1]:.6g} Hz"
+            )
+        return self._select(sel)
+
+    def _select(self, sel):
+        return replace(self, omega=self.omega[sel], phi=self.phi[:, sel],
+                       mode_numbers=self.mode_numbers[sel])
+
+    def table(self, model):
+        """Frequency table like the paper's Table 2 (a structured array).
+
+        Fields: ``mode`` (from 1), ``freq_hz``, effective-mass fractions
+        ``x, y, z, rx, ry, rz`` and their cumulative sums ``cum_x`` ...
+        """
+        eff = effective_mass(model, self.phi)
+        cum = np.cumsum(eff, axis=0)
+        dt = [("mode", int), ("freq_hz", float)] + [(d, float) for d in DIRECTIONS] + [
+            ("cum_" + d, float) for d in DIRECTIONS]
+        out = np.zeros(self.n_modes, dtype=dt)
+        out["mode"], out["freq_hz"] = self.mode_numbers, self.freq
+        for j, d in enumerate(DIRECTIONS):
+            out[d], out["cum_" + d] = eff[:, j], cum[:, j]
+        return out
+
+
+def _reduced_rigid(model, phi0):
+    """H0 in the reduced coordinates q (``T q0 = phi0``)."""
+    if model.constraint is None:
+        return phi0
+    return model.constraint.restrict(model.body, phi0)
+
+
+def _lowest_estimate(model, K, M, q0, lam_scale):
+    """An upper bound of the lowest elastic eigenvalue, (rad/s)^2, from geometry.
+
+    The Rayleigh quotient of a smooth non-rigid field (each displacement
+    component a parabola in the normalised coordinates, M-orthogonalised
+    against H0) bounds lambda_1 from above; the shift is a fraction
+    `tolerances.SHIFT_FRACTION` of it, so that ``K - sigma M`` is positive
+    definite and the lowest modes are near the shift.
+    """
+    x = np.asarray(model.body.points)
+    x = (x - x.mean(axis=0)) / np.ptp(x, axis=0).max()
+    u = np.column_stack([x[:, 1] ** 2 + x[:, 2] ** 2, x[:, 2] ** 2 + x[:, 0] ** 2,
+                         x[:, 0] ** 2 + x[:, 1] ** 2]).ravel()
+    T = model.T
+    if T is not None:
+        u = spla.spsolve((T.T @ T).tocsc(), T.T @ u)
+    u = u - q0 @ ((M @ q0).T @ u)
+    rq = float(u @ (K @ u)) / float(u @ (M @ u))
+    return min(rq, lam_scale)

@@ -1,0 +1,59 @@
+"""The command line, in-process (meshio's habit): ``main(argv) -> int``."""
+
+import json
+import subprocess
+import sys
+
+import meshio
+import numpy as np
+import pytest
+
+from modalsuper.cli import main
+from modalsuper.geometry.io import save
+from modalsuper.geometry.structured import box_mesh
+
+
+@pytest.fixture()
+def mesh_file(tmp_path):
+    return save(box_mesh(1.0, 0.3, 0.2, n=(4, 2, 2), order=2), tmp_path / "bar.vtu")
+
+
+def test_modes_on_a_mesh_file_prints_table_and_writes_json_and_vtu(tmp_path, mesh_file, capsys):
+    out_json, out_vtu = tmp_path / "m.json", tmp_path / "m.vtu"
+    rc = main(["modes", str(mesh_file), "--n-modes", "8", "--json", str(out_json),
+               "--vtu", str(out_vtu), "--no-cache"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "rigid modes (H0): 6" in text and "freq_hz" in text
+    summary = json.loads(out_json.read_text())
+    assert summary["n_rigid"] == 6 and len(summary["freq_hz"]) == 8
+    assert summary["freq_hz"] == sorted(summary["freq_hz"]) and summary["freq_hz"][0] > 0
+    assert summary["n_dofs"] == 3 * meshio.read(mesh_file).points.shape[0]
+    assert set(summary["effective_mass"]) == {"x", "y", "z", "rx", "ry", "rz"}
+    assert isinstance(summary["solver"], str) and summary["timings_s"]["modes"] > 0
+    vtu = meshio.read(out_vtu)
+    assert "mode_001" in vtu.point_data and vtu.point_data["mode_008"].shape == (vtu.points.shape[0], 3)
+
+
+def test_modes_with_insert_box_on_a_mesh_file(tmp_path, mesh_file):
+    out = tmp_path / "c.json"
+    rc = main(["modes", str(mesh_file), "--n-modes", "5", "--insert-box", "0.3", "-1", "-1", "0.7", "1", "1",
+               "--insert-free", "x", "--json", str(out), "--no-cache", "--quiet"])
+    assert rc == 0
+    s = json.loads(out.read_text())
+    assert s["n_rigid"] == 1 and s["rigid_labels"] == ["x"]
+    np.testing.assert_allclose(s["effective_mass"]["x"], 0.0, atol=1e-12)
+
+
+def test_modes_errors(tmp_path, mesh_file):
+    with pytest.raises(SystemExit, match="neither a mesh file nor one of"):
+        main(["modes", str(tmp_path / "nothing.msh"), "--no-cache"])
+    with pytest.raises(SystemExit, match="contains no cell centroid"):
+        main(["modes", str(mesh_file), "--insert-box", "5", "5", "5", "6", "6", "6", "--no-cache"])
+    with pytest.raises(SystemExit):  # argparse: --n-modes and --f-max exclude each other
+        main(["modes", str(mesh_file), "--n-modes", "3", "--f-max", "9"])
+
+
+def test_python_dash_m_and_version():
+    r = subprocess.run([sys.executable, "-m", "modalsuper", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("modalsuper ")
