@@ -1,0 +1,31 @@
+"""The README's Python example runs as written (examples are tests)."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _python_blocks():
+    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+
+
+def test_readme_has_the_two_setup_commands():
+    text = README.read_text()
+    bash = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
+    assert any('pip install -e ".[all]"' in b and "modalsuper " in b for b in bash)
+    assert any(b.strip() == "python -m pytest" for b in bash)
+
+
+@pytest.mark.gmsh
+def test_readme_python_example_runs(capsys, tmp_path, monkeypatch):
+    pytest.importorskip("gmsh")
+    monkeypatch.chdir(tmp_path)
+    blocks = _python_blocks()
+    assert blocks, "README has no python example"
+    for code in blocks:
+        exec(compile(code, str(README), "exec"), {})
+    out = capsys.readouterr().out
+    assert out.strip().endswith(" 1"), out  # the constrained horse has one rigid mode
