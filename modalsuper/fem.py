@@ -42,7 +42,7 @@ from .constraints import MOTIONS, RigidInsert
 from .geometry.body import TET10_EDGES, Body
 from .shape_functions import dshape
 
-__all__ = ["Material", "FEModel", "LockingWarning", "STRAIGHT_EDGE_RTOL", "ASSEMBLERS"]
+__all__ = ["Material", "FEModel", "LockingWarning", "curved_cells", "STRAIGHT_EDGE_RTOL", "ASSEMBLERS"]
 
 #: A P2 cell counts as straight when every edge node is within
 #: ``STRAIGHT_EDGE_RTOL * (longest edge)`` of its edge midpoint.

@@ -5,11 +5,14 @@ is reused for many right-hand sides (shift-invert Lanczos, implicit time
 stepping). Backends, in the order tried by default (`PREFERENCE`):
 
 ``"cholmod(cholespy)"``
-    The CHOLMOD supernodal Cholesky bundled in the ``cholespy`` wheel
-    (BSD-3 wrapper; the extra ``fast``). Lower triangle, LL'.
+    The CHOLMOD bundled in the ``cholespy`` wheel (the extra ``fast``; BSD-3
+    wrapper): simplicial LL' with nested-dissection (METIS) ordering. Slower
+    to factorise than cvxopt, faster to solve (less fill), many right-hand
+    sides per call.
 ``"cholmod(cvxopt)"``
     CHOLMOD through ``cvxopt.cholmod`` (GPL-3 package; used when installed,
-    never required).
+    never required): supernodal LL' with AMD ordering and OpenBLAS, 2.5-3x
+    faster to factorise than cholespy, 1.4-4x slower to solve.
 ``"superlu"``
     scipy's SuperLU (`scipy.sparse.linalg.splu`) in symmetric mode: minimum
     degree on ``A^T + A``, diagonal pivots only; positive definiteness is
