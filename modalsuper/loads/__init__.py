@@ -1,0 +1,25 @@
+"""Loads ``f(x, t) = F(x) g(t)``: time histories, spatial distributions, the wall impact.
+
+One module per concept; import every name from here.
+
+- `modalsuper.loads.histories`: time histories g(t) (`Rectangle`, `HalfSine`,
+  `Hertz`, `Haversine`, `Triangle`, `Tabulated`, `PiecewiseLinear`,
+  `history`, `SHAPES`).
+- `modalsuper.loads.spatial`: spatial distributions F (`PointForce`,
+  `NodeSetForce`, `PatchTraction`, `direction_vector`).
+- `modalsuper.loads.load`: `Load`, the separable load ``F g(t)``.
+- `modalsuper.loads.wall`: `WallImpact`, the body hitting a wall.
+"""
+
+from ..locate import OutsideBodyError
+from .histories import (SHAPES, HalfSine, Haversine, Hertz, PiecewiseLinear, Rectangle,
+                        Tabulated, Triangle, history)
+from .load import Load
+from .spatial import NodeSetForce, PatchTraction, PointForce, direction_vector
+from .wall import WallImpact
+
+__all__ = [
+    "PiecewiseLinear", "Rectangle", "HalfSine", "Hertz", "Haversine", "Triangle", "Tabulated",
+    "SHAPES", "history", "PointForce", "NodeSetForce", "PatchTraction", "Load", "WallImpact",
+    "direction_vector", "OutsideBodyError",
+]
