@@ -88,7 +88,7 @@ class SPDFactor:
             raise ValueError(f"b must have shape ({self.n},) or ({self.n}, k), got {b.shape}")
         if b.ndim == 2 and b.shape[1] == 0:
             return np.empty_like(b)
-        x = self._solve_2d(np.ascontiguousarray(b.reshape(self.n, -1)))
+        x = self._solve_2d(np.array(b.reshape(self.n, -1), order="C"))  # writable copy: cholespy rejects read-only input
         return x.reshape(b.shape)
 
     def __repr__(self) -> str:
