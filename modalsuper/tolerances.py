@@ -24,10 +24,6 @@ DENSE_MAX_DOFS = 100
 #: for the interpolant, whose impulse is made exact.
 PL_MAX_ERROR = 1e-6
 
-#: A point is inside a cell when all its barycentrics are >= -LOCATE_TOL
-#: (reference coordinates, dimensionless; `modalsuper.loads.locate`).
-LOCATE_TOL = 1e-10
-
 #: Accuracy the response kernels are tested to: error / amplitude scale
 #: (`tests/naive.amplitude_scale`) against a 100-digit mpmath evaluation.
 KERNEL_RTOL = 1e-13
@@ -35,3 +31,7 @@ KERNEL_RTOL = 1e-13
 #: Uniform fast path (rotation recurrence re-anchored every 1024 samples)
 #: against the general kernel, relative to the largest |value| of the record.
 FAST_PATH_RTOL = 1e-12
+
+#: A scene skips an elastic mode whose estimated peak contribution to every
+#: sensor is at most SKIP_RTOL times the largest mode's (see modalsuper.run).
+SKIP_RTOL = 1e-12

@@ -1,0 +1,47 @@
+"""``modalsuper run SCENE.toml --out DIR``: run a scene, write results.h5 and CSVs."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def add_parser(sub):
+    p = sub.add_parser("run", help="run a scene file (TOML) and write its results",
+                       description="Run a scene: body, material, modes, load, time window and "
+                                   "sensors from a TOML file; write DIR/results.h5 and one CSV "
+                                   "per sensor (t,x,y,z).")
+    p.add_argument("scene", type=Path, metavar="SCENE.toml")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--example", action="store_true",
+                   help="write an example scene to SCENE.toml first (a bar hit at one end)")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from ..run import run_scene, write_results
+    from ..scene import Scene, SceneError, default_scene_text
+
+    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    if args.example:
+        args.scene.parent.mkdir(parents=True, exist_ok=True)
+        args.scene.write_text(default_scene_text())
+    try:
+        scene = Scene.from_toml(args.scene)
+    except (SceneError, FileNotFoundError) as exc:
+        print(f"modalsuper run: {exc}", file=sys.stderr)
+        return 2
+    result = run_scene(scene, cache=not args.no_cache, progress=say)
+    path = write_results(result, args.out)
+    if not args.quiet:
+        tr = result.truncation
+        print(f"modes used {result.modes_used.size} (skipped: {result.n_skipped_negligible} "
+              f"negligible, {result.n_skipped_cutoff} above f_cut); highest kept "
+              f"{tr['f_max_kept_hz']:.4g} Hz; load participation omitted "
+              f"{tr['load_participation_omitted']:.3g}")
+        print("timings " + "  ".join(f"{k} {v:.2f}s" for k, v in result.timings_s.items()))
+        print(f"wrote {path} and {sum(len(s.names) for s in result.signals.values())} CSV file(s)")
+    return 0

@@ -1,0 +1,292 @@
+"""Running a scene: each stage computes only what the outputs need.
+
+- The modal basis comes from the cache (`basis_cache.get_basis`).
+- Observation rows exist only at the sensors; no nodal field is built.
+- Modes are skipped when their estimated peak contribution to every sensor is
+  below ``skip_rtol`` (default `tolerances.SKIP_RTOL`) of the largest mode's,
+  or when they lie above ``f_cut``; they are counted in the results.
+- The results say what the truncation left out: the load participation of the
+  omitted modes, ``1 - sum_kept p_i^2 / (F^T M^-1 F)`` (the share of the
+  load's M^-1-norm that the kept modes carry, rigid ones included), and the
+  effective mass the kept modes carry in x, y, z, rx, ry, rz.
+
+The estimate behind the skip rule, for mode i with participation p_i, impulse
+J of the force, initial modal velocity v_i and displacement q_i:
+``a_i = ||C phi_i|| (|p_i| J + |v_i| + omega_i |q_i|) omega_i^k`` with
+k = -1, 0, 1 for displacement, velocity, acceleration (the peak of a short
+pulse's response and of the free response).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import tolerances as tol
+
+__all__ = ["run_scene", "RunResult", "write_results"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """What `run_scene` produced.
+
+    Attributes
+    ----------
+    signals : dict of str to Signals
+        One `Signals` per quantity present among the sensors.
+    modes_used : ndarray of int
+        Elastic mode numbers (from 1) that entered the response.
+    n_skipped_negligible, n_skipped_cutoff : int
+        Modes left out by the skip rule and by ``f_cut``.
+    truncation : dict
+        ``load_participation_omitted`` (fraction), ``effective_mass_kept``
+        (x..rz), ``f_max_kept_hz``, ``nyquist_hz``.
+    timings_s : dict
+    info : dict
+        Solver and response information.
+    """
+
+    signals: dict
+    modes_used: np.ndarray
+    n_skipped_negligible: int
+    n_skipped_cutoff: int
+    truncation: dict
+    timings_s: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+
+def _build_body(spec):
+    from .geometry import io, shapes
+
+    ins = spec["insert"]
+    if "mesh" in spec:
+        body = io.load_mesh(spec["mesh"])
+        if ins is not None:
+            from .geometry.structured import cells_in_box
+
+            idx = cells_in_box(body, *ins["box"])
+            if idx.size == 0:
+                from .scene import SceneError
+
+                raise SceneError(f"[body.insert] box {ins['box']} holds no cell of the mesh")
+            body = body.with_regions(insert=idx)
+        return body
+    kw = dict(spec["params"])
+    if ins is not None:
+        kw["insert"] = ins["box"]
+    return getattr(shapes, spec["shape"])(**kw)
+
+
+def _build_load(spec, model):
+    from . import loads
+
+    if spec["kind"] == "wall":
+        kw = {k: spec[k] for k in ("restitution", "duration", "shape", "patch") if k in spec}
+        return loads.WallImpact(speed=spec["speed"], **kw).build(model)
+    body = model.body
+    if "point" in spec:
+        spatial = loads.PointForce(spec["point"])
+    elif "landmark" in spec:
+        if spec["landmark"] not in body.landmarks:
+            from .scene import SceneError
+
+            raise SceneError(f"[load] landmark {spec['landmark']!r} is not a landmark of the "
+                             f"body; known: {sorted(body.landmarks)}")
+        spatial = loads.PointForce(body.landmarks[spec["landmark"]])
+    else:
+        spatial = loads.NodeSetForce(spec["node_set"])
+    if "history" in spec:
+        h = np.asarray(spec["history"], dtype=float)
+        hist = loads.Tabulated(h[:, 0], h[:, 1])
+    else:
+        hist = loads.history(spec.get("shape", "half-sine"), spec.get("start", 0.0),
+                             spec["duration"], impulse=spec.get("impulse"), peak=spec.get("peak"))
+    return loads.Load.build(body, spatial, spec["direction"], hist), None
+
+
+def _abs_impulse(load):
+    """Integral of |g|, N s (the size of the kick each mode gets per unit participation)."""
+    if load is None:
+        return 0.0
+    h = load.history
+    pl = h if not hasattr(h, "piecewise_linear") else h.piecewise_linear()
+    t, f = np.asarray(pl.t), np.abs(np.asarray(pl.f))
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)))
+
+
+def _load_norm2(model, F):
+    """F^T M^-1 F, (N^2 / kg): the load's size in the norm the modes split exactly."""
+    from .linalg import factorize_spd
+
+    if not np.any(F):
+        return 0.0
+    return float(F @ factorize_spd(model.M).solve(F))
+
+
+def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
+    """Run a `Scene`: body, FE model, modes (cached), load, sensor signals.
+
+    Parameters
+    ----------
+    scene : Scene
+    cache : bool, optional
+        Use the modal-basis cache.
+    cache_dir : str or path-like, optional
+    progress : callable, optional
+        Called with a message at each stage.
+
+    Returns
+    -------
+    RunResult
+    """
+    from .basis_cache import get_basis
+    from .constraints import RigidInsert
+    from .fem import FEModel, Material
+    from .modes import effective_mass
+    from .response import modal_response, observe
+    from .sensors import Sensor, SensorSet, Signals
+
+    say = progress or (lambda m: None)
+    timings = {}
+    t0 = time.perf_counter()
+    body = _build_body(scene.body)
+    timings["body"] = time.perf_counter() - t0
+    say(f"body: {body!r}")
+    t0 = time.perf_counter()
+    cons = None
+    if scene.body["insert"] is not None:
+        cons = RigidInsert("insert", free=scene.body["insert"]["free"])
+    model = FEModel.from_body(body, Material(**scene.material), constraints=cons)
+    timings["assemble"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    basis = get_basis(model, n_modes=scene.modes.get("n_modes"), f_max=scene.modes.get("f_max"),
+                      cache=cache, cache_dir_path=cache_dir, progress=say)
+    timings["modes"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    load, v0 = _build_load(scene.load, model)
+    sensors = [Sensor(s["name"], point=s.get("point"), landmark=s.get("landmark"),
+                      quantity=s["quantity"]) for s in scene.sensors]
+    # mode selection: frequency cut-off, then the negligible-contribution rule
+    keep = np.ones(basis.n_modes, dtype=bool)
+    f_cut = scene.modes.get("f_cut")
+    if f_cut is not None:
+        keep &= basis.freq <= f_cut
+    n_cut = int((~keep).sum())
+    sset_all = SensorSet.from_body(body, sensors)
+    rows = np.asarray(sset_all.C @ basis.phi)  # (3 n_s, n_modes)
+    p = basis.phi.T @ load.F
+    J = _abs_impulse(load)
+    vq = np.zeros(basis.n_modes) if v0 is None else basis.phi.T @ (model.M @ v0)
+    w = np.where(basis.omega > 0, basis.omega, 1.0)
+    k = {"displacement": -1, "velocity": 0, "acceleration": 1}
+    est = np.zeros(basis.n_modes)
+    for i, s in enumerate(sensors):
+        r = np.linalg.norm(rows[3 * i:3 * i + 3], axis=0)
+        est = np.maximum(est, r * (np.abs(p) * J + np.abs(vq)) * w ** k[s.quantity])
+    skip_rtol = scene.modes.get("skip_rtol", tol.SKIP_RTOL)
+    big = est[keep].max() if keep.any() else 0.0
+    negligible = keep & (est <= skip_rtol * big)
+    keep &= ~negligible
+    modes_used = basis.mode_numbers[keep]
+    timings["plan"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    signals = {}
+    info = {}
+    for quantity in dict.fromkeys(s.quantity for s in sensors):
+        group = [s for s in sensors if s.quantity == quantity]
+        sset = SensorSet.from_body(body, group)
+        if "times" in scene.time:
+            t = np.asarray(scene.time["times"])
+            r = modal_response(basis, load, t, v0=v0, model=model, modes=modes_used,
+                               derivatives=({"displacement": 0, "velocity": 1,
+                                             "acceleration": 2}[quantity],))
+            y = r.project(sset.C, quantity)
+            info = r.info
+        else:
+            fs, t_end = scene.time["fs"], scene.time["t_end"]
+            n_t = int(np.floor(t_end * fs + 1e-9)) + 1
+            obs = observe(basis, load, sset.C, 0.0, 1.0 / fs, n_t, quantity, v0=v0, model=model,
+                          modes=modes_used, projection="numba")
+            t, y, info = obs.t, obs.y, obs.info
+        signals[quantity] = Signals.from_rows(t, y, sset)
+    timings["response"] = time.perf_counter() - t0
+
+    Fn2 = _load_norm2(model, load.F) if load is not None else 0.0
+    p_kept = np.concatenate([basis.phi0.T @ load.F, p[keep]]) if load is not None else np.zeros(1)
+    omitted = 1.0 - float(p_kept @ p_kept) / Fn2 if Fn2 > 0 else 0.0
+    eff = effective_mass(model, np.hstack([basis.phi0, basis.phi[:, keep]])).sum(axis=0)
+    f_kept = float(basis.freq[keep].max()) if keep.any() else 0.0
+    truncation = {
+        "load_participation_omitted": max(omitted, 0.0),
+        "effective_mass_kept": dict(zip(("x", "y", "z", "rx", "ry", "rz"), map(float, eff))),
+        "f_max_kept_hz": f_kept,
+        "nyquist_hz": float(info.get("nyquist_hz", np.nan)),
+    }
+    if np.isfinite(truncation["nyquist_hz"]) and f_kept > truncation["nyquist_hz"]:
+        log.warning("kept modes reach %.4g Hz, above the Nyquist frequency %.4g Hz: they alias",
+                    f_kept, truncation["nyquist_hz"])
+    run_info = {"solver": basis.info.get("solver"), "cache_hit": bool(basis.info.get("cache_hit")),
+                "n_dofs": int(model.n_dofs), "n_rigid": int(basis.n_rigid),
+                "n_modes_basis": int(basis.n_modes), "response": _jsonable(info)}
+    return RunResult(signals=signals, modes_used=np.asarray(modes_used),
+                     n_skipped_negligible=int(negligible.sum()), n_skipped_cutoff=n_cut,
+                     truncation=truncation, timings_s=timings, info=run_info)
+
+
+def _jsonable(d):
+    return json.loads(json.dumps(d, default=lambda o: o.tolist() if hasattr(o, "tolist") else repr(o)))
+
+
+def write_results(result: RunResult, out_dir) -> Path:
+    """Write ``results.h5`` and one CSV per sensor (``<name>.csv``: t,x,y,z) to `out_dir`.
+
+    HDF5 layout::
+
+        /time                    (n_t,) s (one time base for all sensors)
+        /signals/<name>          (3, n_t); attrs quantity, units, position (3,)
+        /modes/used              elastic mode numbers (from 1)
+        attrs: n_skipped_negligible, n_skipped_cutoff, truncation (JSON),
+               timings_s (JSON), info (JSON)
+
+    Returns
+    -------
+    Path
+        The HDF5 file.
+    """
+    import h5py
+
+    from .cache import atomic_path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.h5"
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            first = next(iter(result.signals.values()))
+            f.create_dataset("time", data=first.t)
+            g = f.create_group("signals")
+            for sig in result.signals.values():
+                for i, name in enumerate(sig.names):
+                    d = g.create_dataset(name, data=sig.values[i])
+                    d.attrs["quantity"] = sig.quantity
+                    d.attrs["units"] = sig.units
+                    d.attrs["position"] = np.asarray(sig.positions[i])
+            f.create_dataset("modes/used", data=result.modes_used)
+            f.attrs["n_skipped_negligible"] = result.n_skipped_negligible
+            f.attrs["n_skipped_cutoff"] = result.n_skipped_cutoff
+            f.attrs["truncation"] = json.dumps(result.truncation)
+            f.attrs["timings_s"] = json.dumps(result.timings_s)
+            f.attrs["info"] = json.dumps(result.info)
+    for sig in result.signals.values():
+        sig.to_csv(out)
+    return path

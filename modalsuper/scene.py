@@ -1,0 +1,309 @@
+"""Scenes: what a run needs, declared in a TOML file (or a dict), validated up front.
+
+A scene names a body, a material, the modes, a load, a time window and the
+sensors. `Scene.from_toml(path)` reads and validates it (an unknown key, a
+wrong type or a missing required key is a `SceneError` naming the key and its
+table); `modalsuper.run.run_scene` asks each stage for exactly what the
+outputs need.
+
+Format (every table and key; ``*`` marks required ones)::
+
+    [body]                   * shape = "horse" | "camel" | "sphere" | "bar", or mesh = "file"
+                               (relative to the scene file); other keys go to the
+                               shape function (h, order, scale, leg_length, ...)
+    [body.insert]              box* = [[x0, y0, z0], [x1, y1, z1]], free = ["x", ...]
+    [material]               * E* (Pa), nu*, rho* (kg/m^3)
+    [modes]                  * n_modes = int | f_max = Hz (one of them*);
+                               f_cut = Hz (skip modes above), skip_rtol (see run)
+    [load]                   * kind* = "wall" | "force"
+                               wall:  speed*, restitution, duration, shape, patch
+                               force: point = [x, y, z] | landmark = name | node_set = name,
+                                      direction*, shape, duration, start, impulse | peak,
+                                      or history = [[t, f], ...] (N)
+    [time]                   * t_end* (s) and fs* (Hz), or times* = [...] (s)
+    [[sensors]]              * name*, point = [x, y, z] | landmark = name,
+                               quantity = "displacement" | "velocity" | "acceleration"
+    [outputs]                  signals = true
+"""
+
+from __future__ import annotations
+
+import inspect
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Scene", "SceneError", "SHAPES"]
+
+SHAPES = ("horse", "camel", "sphere", "bar")
+_NUM = (int, float)
+
+
+class SceneError(ValueError):
+    """A scene that cannot be run, with the table and key at fault."""
+
+
+def _check_table(d, table, allowed, required=()):
+    if not isinstance(d, dict):
+        raise SceneError(f"[{table}] must be a table, got {type(d).__name__}")
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        raise SceneError(f"unknown key(s) {unknown} in [{table}]; allowed: {sorted(allowed)}")
+    for key in required:
+        if key not in d:
+            raise SceneError(f"missing required key {key!r} in [{table}]")
+    for key, types in allowed.items():
+        if key in d and types is not None and not _is(d[key], types):
+            raise SceneError(
+                f"[{table}] {key} must be {_type_name(types)}, got {type(d[key]).__name__} "
+                f"{d[key]!r}")
+
+
+def _is(value, types):
+    if isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
+        return False
+    return isinstance(value, types)
+
+
+def _type_name(types):
+    types = types if isinstance(types, tuple) else (types,)
+    names = {int: "a number", float: "a number", str: "a string", list: "an array",
+             bool: "true or false", dict: "a table"}
+    return " or ".join(sorted({names.get(t, t.__name__) for t in types}))
+
+
+def _vec3(v, where):
+    if not (isinstance(v, list) and len(v) == 3 and all(_is(x, _NUM) for x in v)):
+        raise SceneError(f"{where} must be an array of 3 numbers, got {v!r}")
+    return tuple(float(x) for x in v)
+
+
+def _one_of(d, keys, table):
+    given = [k for k in keys if k in d]
+    if len(given) != 1:
+        raise SceneError(f"[{table}] needs exactly one of {list(keys)}, got {given or 'none'}")
+    return given[0]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene. Build with `Scene.from_toml` or `Scene.from_dict`.
+
+    Attributes mirror the TOML tables (see the module docstring); paths are
+    absolute. `data` keeps the validated dictionary.
+    """
+
+    body: dict
+    material: dict
+    modes: dict
+    load: dict
+    time: dict
+    sensors: tuple
+    outputs: dict = field(default_factory=lambda: {"signals": True})
+    base_dir: Path = Path(".")
+
+    @classmethod
+    def from_toml(cls, path) -> "Scene":
+        """Read and validate a scene file; relative paths are taken from its folder."""
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"scene file not found: {str(path)!r}")
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"{path}: not valid TOML: {exc}") from None
+        return cls.from_dict(data, base_dir=path.resolve().parent)
+
+    @classmethod
+    def from_dict(cls, data, *, base_dir=".") -> "Scene":
+        """Validate a scene given as nested dicts (the parsed TOML)."""
+        base_dir = Path(base_dir)
+        _check_table(data, "scene", {k: dict for k in ("body", "material", "modes", "load", "time",
+                                                       "outputs")} | {"sensors": list},
+                     required=("body", "material", "modes", "load", "time", "sensors"))
+        body = _body(data["body"], base_dir)
+        _check_table(data["material"], "material", {"E": _NUM, "nu": _NUM, "rho": _NUM},
+                     required=("E", "nu", "rho"))
+        material = {k: float(v) for k, v in data["material"].items()}
+        modes = _modes(data["modes"])
+        load = _load(data["load"])
+        time = _time(data["time"])
+        if not data["sensors"]:
+            raise SceneError("[[sensors]] is empty: a scene needs at least one sensor")
+        sensors = tuple(_sensor(s, i) for i, s in enumerate(data["sensors"]))
+        names = [s["name"] for s in sensors]
+        if len(set(names)) != len(names):
+            raise SceneError(f"[[sensors]] names must be unique, got {names}")
+        outputs = dict(data.get("outputs", {}))
+        _check_table(outputs, "outputs", {"signals": bool})
+        outputs.setdefault("signals", True)
+        return cls(body=body, material=material, modes=modes, load=load, time=time,
+                   sensors=sensors, outputs=outputs, base_dir=base_dir)
+
+
+def _body(d, base_dir):
+    if not isinstance(d, dict):
+        raise SceneError(f"[body] must be a table, got {type(d).__name__}")
+    kind = _one_of(d, ("shape", "mesh"), "body")
+    out = {"insert": None}
+    rest = {k: v for k, v in d.items() if k not in ("shape", "mesh", "insert")}
+    if kind == "mesh":
+        if not isinstance(d["mesh"], str):
+            raise SceneError(f"[body] mesh must be a string path, got {d['mesh']!r}")
+        if rest:
+            raise SceneError(f"unknown key(s) {sorted(rest)} in [body] with mesh = ...; "
+                             "shape parameters only apply to built-in shapes")
+        out["mesh"] = (base_dir / d["mesh"]).resolve()
+    else:
+        if d["shape"] not in SHAPES:
+            raise SceneError(f"[body] shape must be one of {list(SHAPES)}, got {d['shape']!r}")
+        from .geometry import shapes
+
+        fn = getattr(shapes, d["shape"])
+        params = set(inspect.signature(fn).parameters) - {"cache", "insert"}
+        unknown = sorted(set(rest) - params)
+        if unknown:
+            raise SceneError(f"unknown key(s) {unknown} in [body] for shape "
+                             f"{d['shape']!r}; allowed: {sorted(params)}")
+        for k, v in rest.items():
+            if not _is(v, _NUM):
+                raise SceneError(f"[body] {k} must be a number, got {v!r}")
+        out["shape"], out["params"] = d["shape"], dict(rest)
+    if "insert" in d:
+        ins = d["insert"]
+        _check_table(ins, "body.insert", {"box": list, "free": list}, required=("box",))
+        box = ins["box"]
+        if not (isinstance(box, list) and len(box) == 2):
+            raise SceneError(f"[body.insert] box must be [[x0, y0, z0], [x1, y1, z1]], got {box!r}")
+        lo, hi = _vec3(box[0], "[body.insert] box[0]"), _vec3(box[1], "[body.insert] box[1]")
+        free = tuple(ins.get("free", ["x"]))
+        out["insert"] = {"box": (lo, hi), "free": free}
+    return out
+
+
+def _modes(d):
+    _check_table(d, "modes", {"n_modes": int, "f_max": _NUM, "f_cut": _NUM, "skip_rtol": _NUM})
+    key = _one_of(d, ("n_modes", "f_max"), "modes")
+    if d[key] <= 0:
+        raise SceneError(f"[modes] {key} must be positive, got {d[key]!r}")
+    for k in ("f_cut", "skip_rtol"):
+        if k in d and d[k] < 0:
+            raise SceneError(f"[modes] {k} must be >= 0, got {d[k]!r}")
+    return dict(d)
+
+
+_WALL = {"kind": str, "speed": _NUM, "restitution": _NUM, "duration": _NUM, "shape": str,
+         "patch": str}
+_FORCE = {"kind": str, "point": list, "landmark": str, "node_set": str, "direction": list,
+          "shape": str, "duration": _NUM, "start": _NUM, "impulse": _NUM, "peak": _NUM,
+          "history": list}
+
+
+def _load(d):
+    if not isinstance(d, dict) or "kind" not in d:
+        raise SceneError("missing required key 'kind' in [load] (\"wall\" or \"force\")")
+    if d["kind"] == "wall":
+        _check_table(d, "load", _WALL, required=("speed",))
+    elif d["kind"] == "force":
+        _check_table(d, "load", _FORCE, required=("direction",))
+        _one_of(d, ("point", "landmark", "node_set"), "load")
+        _vec3(d["direction"], "[load] direction")
+        if "point" in d:
+            _vec3(d["point"], "[load] point")
+        if "history" in d:
+            if any(k in d for k in ("shape", "duration", "impulse", "peak")):
+                raise SceneError("[load] history = [[t, f], ...] excludes shape, duration, "
+                                 "impulse and peak")
+            h = d["history"]
+            if not all(isinstance(r, list) and len(r) == 2 and all(_is(x, _NUM) for x in r)
+                       for r in h):
+                raise SceneError(f"[load] history must be an array of [t, f] pairs, got {h!r}")
+        else:
+            for k in ("duration",):
+                if k not in d:
+                    raise SceneError(f"missing required key {k!r} in [load] (kind = \"force\")")
+            _one_of(d, ("impulse", "peak"), "load")
+    else:
+        raise SceneError(f"[load] kind must be \"wall\" or \"force\", got {d['kind']!r}")
+    return dict(d)
+
+
+def _time(d):
+    _check_table(d, "time", {"t_end": _NUM, "fs": _NUM, "times": list})
+    if "times" in d:
+        if "t_end" in d or "fs" in d:
+            raise SceneError("[time] times = [...] excludes t_end and fs")
+        if not d["times"] or not all(_is(x, _NUM) for x in d["times"]):
+            raise SceneError(f"[time] times must be a non-empty array of numbers, got {d['times']!r}")
+        return {"times": [float(x) for x in d["times"]]}
+    for k in ("t_end", "fs"):
+        if k not in d:
+            raise SceneError(f"missing required key {k!r} in [time] (or give times = [...])")
+        if not d[k] > 0:
+            raise SceneError(f"[time] {k} must be positive, got {d[k]!r}")
+    return {"t_end": float(d["t_end"]), "fs": float(d["fs"])}
+
+
+def _sensor(d, i):
+    table = f"sensors[{i}]"
+    _check_table(d, table, {"name": str, "point": list, "landmark": str, "quantity": str},
+                 required=("name",))
+    _one_of(d, ("point", "landmark"), table)
+    out = dict(d)
+    if "point" in d:
+        out["point"] = _vec3(d["point"], f"[{table}] point")
+    out.setdefault("quantity", "velocity")
+    if out["quantity"] not in ("displacement", "velocity", "acceleration"):
+        raise SceneError(f"[{table}] quantity must be displacement, velocity or acceleration, "
+                         f"got {out['quantity']!r}")
+    return out
+
+
+def default_scene_text() -> str:
+    """The example scene of the README: a bar hit at one end, six seconds at 2 kHz."""
+    return EXAMPLE
+
+
+EXAMPLE = """\
+[body]
+shape = "bar"
+L = 1.0
+b = 0.1
+c = 0.1
+h = 0.05
+order = 2
+
+[material]
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[modes]
+n_modes = 40
+
+[load]
+kind = "force"
+point = [1.0, 0.05, 0.05]
+direction = [-1.0, 0.0, 0.0]
+impulse = 0.01
+shape = "half-sine"
+duration = 1.0e-3
+
+[time]
+t_end = 2.0
+fs = 2000.0
+
+[[sensors]]
+name = "tip"
+point = [0.0, 0.05, 0.05]
+quantity = "velocity"
+
+[outputs]
+signals = true
+"""
