@@ -39,7 +39,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Scene", "SceneError", "SHAPES"]
+__all__ = ["Scene", "SceneError", "SHAPES", "builtin_scenes", "resolve_scene", "EXAMPLE"]
 
 SHAPES = ("horse", "camel", "sphere", "bar")
 _NUM = (int, float)
@@ -265,45 +265,28 @@ def _sensor(d, i):
     return out
 
 
-def default_scene_text() -> str:
-    """The example scene of the README: a bar hit at one end, six seconds at 2 kHz."""
-    return EXAMPLE
+def builtin_scenes() -> dict:
+    """Built-in scene names -> their TOML files (package data in ``modalsuper/scenes``).
+
+    ``horse-wall``: the paper's experiment (rigid block free along x);
+    ``horse-wall-free``: the same horse without the block; ``bar-tap``: a
+    bar tapped at one end.
+    """
+    folder = Path(__file__).resolve().parent / "scenes"
+    return {p.stem.replace("_", "-"): p for p in sorted(folder.glob("*.toml"))}
 
 
-EXAMPLE = """\
-[body]
-shape = "bar"
-L = 1.0
-b = 0.1
-c = 0.1
-h = 0.05
-order = 2
+def resolve_scene(name_or_path) -> Path:
+    """A scene file path, or the file of a built-in scene name."""
+    scenes = builtin_scenes()
+    if str(name_or_path) in scenes:
+        return scenes[str(name_or_path)]
+    path = Path(name_or_path)
+    if not path.exists():
+        raise FileNotFoundError(f"scene {str(name_or_path)!r} is neither a file nor a built-in "
+                                f"scene ({', '.join(scenes)})")
+    return path
 
-[material]
-E = 1.0e6
-nu = 0.3
-rho = 1000.0
 
-[modes]
-n_modes = 40
-
-[load]
-kind = "force"
-point = [1.0, 0.05, 0.05]
-direction = [-1.0, 0.0, 0.0]
-impulse = 0.01
-shape = "half-sine"
-duration = 1.0e-3
-
-[time]
-t_end = 2.0
-fs = 2000.0
-
-[[sensors]]
-name = "tip"
-point = [0.0, 0.05, 0.05]
-quantity = "velocity"
-
-[outputs]
-signals = true
-"""
+#: The text of the built-in ``bar-tap`` scene (used in tests and docs).
+EXAMPLE = (Path(__file__).resolve().parent / "scenes" / "bar_tap.toml").read_text()

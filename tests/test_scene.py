@@ -131,8 +131,7 @@ def test_scene_errors_name_key_and_table(tmp_path, edit, match):
 
 
 def test_cli_run_and_its_errors(tmp_path, capsys):
-    scene = tmp_path / "s.toml"
-    rc = main(["run", str(scene), "--example", "--out", str(tmp_path / "o"), "--no-cache"])
+    rc = main(["run", "bar-tap", "--out", str(tmp_path / "o"), "--no-cache"])
     assert rc == 0 and (tmp_path / "o" / "results.h5").exists() and (tmp_path / "o" / "tip.csv").exists()
     assert "modes used" in capsys.readouterr().out
     bad = tmp_path / "bad.toml"
@@ -140,3 +139,34 @@ def test_cli_run_and_its_errors(tmp_path, capsys):
     assert main(["run", str(bad), "--out", str(tmp_path / "b")]) == 2
     assert "unknown key(s) ['colour'] in [material]" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "none.toml"), "--out", str(tmp_path / "c")]) == 2
+    assert "neither a file nor a built-in scene" in capsys.readouterr().err
+
+
+def test_builtin_scenes_validate():
+    from modalsuper.scene import builtin_scenes
+
+    scenes = builtin_scenes()
+    assert set(scenes) == {"horse-wall", "horse-wall-free", "bar-tap"}
+    for path in scenes.values():
+        s = Scene.from_toml(path)
+        assert s.sensors
+    assert Scene.from_toml(scenes["horse-wall"]).body["insert"]["free"] == ("x",)
+    assert Scene.from_toml(scenes["horse-wall-free"]).body["insert"] is None
+
+
+@pytest.mark.gmsh
+def test_horse_wall_scene_runs_and_bounces(tmp_path):
+    """The paper's set-up end to end: after the pulse the rigid part moves at +speed."""
+    pytest.importorskip("gmsh")
+    from modalsuper.scene import builtin_scenes
+
+    d = tomllib.loads(builtin_scenes()["horse-wall"].read_text())
+    d["modes"]["n_modes"] = 20
+    d["time"] = {"t_end": 5.0, "fs": 50.0}
+    res = run_scene(Scene.from_dict(d), cache=True, cache_dir=tmp_path)
+    sig = res.signals["velocity"]
+    assert sig.names == ("left_foreleg", "left_hindleg", "nose", "left_ear", "tail", "belly")
+    assert res.info["n_rigid"] == 1
+    # before the impact every sensor moves at -0.1 m/s along x
+    np.testing.assert_allclose(sig.values[:, 0, 0], -0.1, rtol=1e-12)
+    assert res.truncation["effective_mass_kept"]["x"] == pytest.approx(1.0, rel=1e-12)

@@ -11,26 +11,22 @@ def add_parser(sub):
                        description="Run a scene: body, material, modes, load, time window and "
                                    "sensors from a TOML file; write DIR/results.h5 and one CSV "
                                    "per sensor (t,x,y,z).")
-    p.add_argument("scene", type=Path, metavar="SCENE.toml")
+    p.add_argument("scene", metavar="SCENE",
+                   help="a scene file (TOML) or a built-in scene: horse-wall, horse-wall-free, bar-tap")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--example", action="store_true",
-                   help="write an example scene to SCENE.toml first (a bar hit at one end)")
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
     from ..run import run_scene, write_results
-    from ..scene import Scene, SceneError, default_scene_text
+    from ..scene import Scene, SceneError, resolve_scene
 
     say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
-    if args.example:
-        args.scene.parent.mkdir(parents=True, exist_ok=True)
-        args.scene.write_text(default_scene_text())
     try:
-        scene = Scene.from_toml(args.scene)
+        scene = Scene.from_toml(resolve_scene(args.scene))
     except (SceneError, FileNotFoundError) as exc:
         print(f"modalsuper run: {exc}", file=sys.stderr)
         return 2
