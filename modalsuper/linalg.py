@@ -2,7 +2,8 @@
 
 `factorize_spd(A)` factors ``A`` once and returns an object whose ``solve(b)``
 is reused for many right-hand sides (shift-invert Lanczos, implicit time
-stepping). Backends, in the order tried by default (`PREFERENCE`):
+stepping). Backends, in the order tried by default (`PREFERENCE`; from
+`PARDISO_MIN_DOFS` unknowns on, PARDISO first):
 
 ``"cholmod(cholespy)"``
     The CHOLMOD bundled in the ``cholespy`` wheel (the extra ``fast``; BSD-3
@@ -34,10 +35,17 @@ __all__ = ["factorize_spd", "available_backends", "SPDFactor", "NotPositiveDefin
            "PREFERENCE", "BACKEND_NAMES"]
 
 #: Backend keys in the order `factorize_spd` tries them.
-PREFERENCE = ("cholespy", "cvxopt", "superlu")
+PREFERENCE = ("cholespy", "pardiso", "cvxopt", "superlu")
+
+#: From this size on, ``backend=None`` prefers PARDISO: its supernodal
+#: factorisation is 20-30 times faster than cholespy's simplicial one there,
+#: which outweighs cholespy's faster single-vector solves (measured on the P2
+#: horse: at 35k DOFs cholespy factors in 2.4 s and solves in 17 ms, PARDISO
+#: 1.1 s and 29 ms; at 92k DOFs cholespy factors in 63 s, PARDISO in 3.4 s).
+PARDISO_MIN_DOFS = 60_000
 
 #: The ``.backend`` string reported by each backend key.
-BACKEND_NAMES = {"cholespy": "cholmod(cholespy)", "cvxopt": "cholmod(cvxopt)",
+BACKEND_NAMES = {"pardiso": "pardiso(mkl)", "cholespy": "cholmod(cholespy)", "cvxopt": "cholmod(cvxopt)",
                  "superlu": "superlu"}
 
 #: A matrix counts as symmetric when max |A - A^T| <= SYMMETRY_RTOL * max |A|.
@@ -50,7 +58,13 @@ class NotPositiveDefiniteError(ValueError):
 
 def available_backends() -> tuple:
     """Backend keys importable here, in preference order (``"superlu"`` always last)."""
-    out = [k for k in ("cholespy", "cvxopt") if importlib.util.find_spec(k) is not None]
+    mods = {"pardiso": "pypardiso", "cholespy": "cholespy", "cvxopt": "cvxopt"}
+    out = [k for k in PREFERENCE[:-1] if importlib.util.find_spec(mods[k]) is not None]
+    if "pardiso" in out:  # the wheel can be installed where MKL cannot load
+        try:
+            import pypardiso  # noqa: F401
+        except (ImportError, OSError):
+            out.remove("pardiso")
     return tuple(out) + ("superlu",)
 
 
@@ -93,6 +107,25 @@ class SPDFactor:
 
     def __repr__(self) -> str:
         return f"SPDFactor(n={self.n}, backend={self.backend!r})"
+
+
+def _pardiso(A):
+    import pypardiso
+
+    U = sp.triu(A, format="csr")
+    U.sort_indices()
+    solver = pypardiso.PyPardisoSolver(mtype=2)  # real symmetric positive definite
+    solver.set_iparm(8, 0)  # no iterative refinement steps: a Cholesky solve is backward stable
+    try:
+        solver.factorize(U)
+    except pypardiso.pardiso_wrapper.PyPardisoError as exc:
+        raise NotPositiveDefiniteError(f"A is not positive definite (pardiso: {exc})") from None
+    solver.set_phase(33)  # solve with the stored factor; skips pypardiso's matrix hashing
+
+    def solve(b):
+        return solver._call_pardiso(U, np.asfortranarray(b))
+
+    return solve
 
 
 def _cholespy(A):
@@ -149,7 +182,7 @@ def _superlu(A):
     return solve
 
 
-_BUILDERS = {"cholespy": _cholespy, "cvxopt": _cvxopt, "superlu": _superlu}
+_BUILDERS = {"pardiso": _pardiso, "cholespy": _cholespy, "cvxopt": _cvxopt, "superlu": _superlu}
 
 
 def factorize_spd(A, *, backend=None) -> SPDFactor:
@@ -160,8 +193,9 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
     A : scipy.sparse matrix or ndarray, shape (n, n)
         Symmetric (to `SYMMETRY_RTOL`) positive definite, real. Only the
         lower triangle is used by the CHOLMOD backends.
-    backend : {None, "cholespy", "cvxopt", "superlu"}, optional
-        None (default): the first of `PREFERENCE` that is importable.
+    backend : {None, "pardiso", "cholespy", "cvxopt", "superlu"}, optional
+        None (default): PARDISO for ``n >= PARDISO_MIN_DOFS`` when installed,
+        else the first of `PREFERENCE` that is importable.
 
     Returns
     -------
@@ -184,7 +218,9 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
     ('superlu', [1.0, 2.0, 3.0, 4.0])
     """
     if backend is None:
-        backend = available_backends()[0]
+        avail = available_backends()
+        n = A.shape[0]
+        backend = "pardiso" if ("pardiso" in avail and n >= PARDISO_MIN_DOFS) else avail[0]
     if backend not in _BUILDERS:
         raise ValueError(f"backend must be None or one of {tuple(_BUILDERS)}, got {backend!r}")
     if backend not in available_backends():

@@ -13,7 +13,7 @@ from modalsuper.linalg import (BACKEND_NAMES, NotPositiveDefiniteError, availabl
 BACKENDS = [
     pytest.param(k, marks=pytest.mark.skipif(k not in available_backends(),
                                              reason=f"{k} is not installed"))
-    for k in ("cholespy", "cvxopt", "superlu")
+    for k in ("pardiso", "cholespy", "cvxopt", "superlu")
 ]
 
 
@@ -65,3 +65,18 @@ def test_default_backend_and_validation(shifted):
         factorize_spd(shifted, backend="mumps")
     with pytest.raises(ValueError, match=r"b must have shape \(%d,\)" % shifted.shape[0]):
         f.solve(np.ones(3))
+
+
+def test_default_prefers_pardiso_for_large_systems():
+    from modalsuper.linalg import PARDISO_MIN_DOFS
+
+    if "pardiso" not in available_backends():
+        pytest.skip("pypardiso is not installed")
+    n = PARDISO_MIN_DOFS
+    A = sp.diags([np.full(n - 1, -1.0), np.full(n, 4.0), np.full(n - 1, -1.0)], [-1, 0, 1])
+    f = factorize_spd(A)
+    assert f.backend == BACKEND_NAMES["pardiso"]
+    x = np.arange(n, dtype=float)
+    np.testing.assert_allclose(f.solve(A @ x), x, rtol=1e-10, atol=1e-9)
+    small = factorize_spd(A.tocsc()[:100, :100])
+    assert small.backend == BACKEND_NAMES[available_backends()[0]]
