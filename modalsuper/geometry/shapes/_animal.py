@@ -23,7 +23,6 @@ from ._cad import Ellipsoid
 __all__ = [
     "mesh_parts",
     "wall_patch",
-    "locate",
     "check_insert",
     "CURVATURE_ELEMENTS",
     "MIN_SIZE_RATIO",
@@ -79,34 +78,6 @@ def check_insert(insert, torso: Ellipsoid, name: str = "insert"):
             f"ellipsoidal radius {r.max():.3f} >= {INSERT_MARGIN}"
         )
     return box
-
-
-def locate(points, cells, x, tol: float = 1e-10) -> np.ndarray:
-    """Index of a cell whose straight vertex tetrahedron contains each point, or -1.
-
-    Parameters
-    ----------
-    points : ndarray, shape (n_points, 3)
-    cells : ndarray of int, shape (n_cells, >=4)
-    x : ndarray, shape (k, 3)
-    tol : float
-        Barycentric coordinates down to -tol count as inside.
-
-    Returns
-    -------
-    ndarray of int, shape (k,)
-    """
-    v = np.asarray(points)[np.asarray(cells)[:, :4]]
-    T = np.stack([v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]], axis=2)
-    Tinv = np.linalg.inv(T)
-    out = np.full(len(x), -1, dtype=np.int64)
-    for k, p in enumerate(np.atleast_2d(x)):
-        lam = np.einsum("mij,mj->mi", Tinv, p - v[:, 0])
-        bary = np.column_stack([1.0 - lam.sum(axis=1), lam])
-        hit = np.flatnonzero(bary.min(axis=1) >= -tol)
-        if hit.size:
-            out[k] = hit[0]
-    return out
 
 
 def wall_patch(body: Body, depth: float) -> np.ndarray:
@@ -189,17 +160,15 @@ def mesh_parts(parts, *, h: float, order: int, insert=None, name: str = "animal"
 
 
 def finish(body: Body, landmarks: dict, *, scale: float, name: str) -> Body:
-    """Add landmarks and the wall patch; warn about landmarks outside the P1 mesh."""
+    """Add landmarks and the wall patch; warn about landmarks outside the (curved) mesh."""
+    from ...locate import OutsideBodyError, locate_points
+
     names = list(landmarks)
-    where = locate(body.points, body.cells, np.array([landmarks[k] for k in names]))
-    outside = [k for k, c in zip(names, where) if c < 0]
-    if outside:
-        warnings.warn(
-            f"{name} landmark(s) {outside} fall outside the straight-sided mesh; "
-            "use a smaller h",
-            RuntimeWarning,
-            stacklevel=3,
-        )
+    try:
+        locate_points(body, np.array([landmarks[k] for k in names]), names=names)
+    except OutsideBodyError as exc:
+        warnings.warn(f"{name} landmark(s) outside the mesh ({exc}); use a smaller h",
+                      RuntimeWarning, stacklevel=3)
     patch = wall_patch(body, WALL_PATCH_DEPTH * scale)
     return body.with_landmarks(**landmarks).with_node_sets(wall_patch=patch)
 
