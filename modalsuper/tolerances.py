@@ -35,3 +35,21 @@ FAST_PATH_RTOL = 1e-12
 #: A scene skips an elastic mode whose estimated peak contribution to every
 #: sensor is at most SKIP_RTOL times the largest mode's (see modalsuper.run).
 SKIP_RTOL = 1e-12
+
+#: Conservation balance (`modalsuper.conservation.balance`): after the pulse
+#: the energy may drift from its end-of-pulse value by at most
+#: BALANCE_ENERGY_RTOL of the energy scale (both routes: modal coordinates
+#: and reconstructed nodal fields).
+BALANCE_ENERGY_RTOL = 1e-12
+
+#: Momentum change minus applied impulse (and angular momentum change minus
+#: the moment of the impulse), in the directions the body is free to move,
+#: relative to the momentum (angular momentum) scale of the balance.
+BALANCE_MOMENTUM_RTOL = 1e-12
+
+#: Energy at t = 0 plus the work of the load (Gauss-Legendre quadrature of
+#: F . v g) minus the energy at the end of the pulse, over the energy scale.
+BALANCE_WORK_RTOL = 1e-12
+
+#: Largest difference of the modal and nodal routes, each quantity over its scale.
+BALANCE_ROUTE_RTOL = 1e-12
