@@ -298,7 +298,7 @@ class ModalResponse:
         """
         return _modal_rows(self._basis, self._sel, C_rows)
 
-    def project(self, C_rows, quantity="displacement") -> np.ndarray:
+    def project(self, C_rows, quantity="displacement", *, rigid=True) -> np.ndarray:
         """The response seen through observation rows.
 
         Parameters
@@ -306,6 +306,9 @@ class ModalResponse:
         C_rows : array_like or sparse, shape (n_obs, n_dofs), or SensorSet
             E.g. sensor interpolation rows (one per sensor component).
         quantity : {"displacement", "velocity", "acceleration"}
+        rigid : bool, optional
+            False: the H0 columns of the modal rows are zeroed, so the output
+            is the elastic part alone (the rigid-body motion removed exactly).
 
         Returns
         -------
@@ -315,7 +318,10 @@ class ModalResponse:
         if quantity not in QUANTITIES:
             raise ValueError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
         name = ("q", "qd", "qdd")[QUANTITIES[quantity]]
-        return self.modal_rows(C_rows) @ self._coords(name)
+        rows = self.modal_rows(C_rows)
+        if not rigid:
+            rows[:, :self.n_rigid] = 0.0
+        return rows @ self._coords(name)
 
 
 def _modal_rows(basis, sel, C):
@@ -473,7 +479,8 @@ class Observation:
 
 def observe(basis, load, C, t0, dt, n_t, quantity="displacement", *, v0=None, u0=None,
             model=None, modes=None, q_init=None, qd_init=None, max_error=None,
-            anchor_every=kern.ANCHOR_EVERY, chunk=None, projection="blas") -> Observation:
+            anchor_every=kern.ANCHOR_EVERY, chunk=None, projection="blas",
+            rigid=True) -> Observation:
     """Observed response on a uniform grid, without forming the modal time series.
 
     Time is processed in chunks of `chunk` samples: for each, a numba kernel
@@ -511,6 +518,10 @@ def observe(basis, load, C, t0, dt, n_t, quantity="displacement", *, v0=None, u0
         ``OPENBLAS_NUM_THREADS=1``). ``"numba"``: a single-threaded numba
         loop (`_kernels.project_block`), deterministic, about 2x the BLAS
         single-thread time.
+    rigid : bool, optional
+        False: the H0 columns of the modal observation rows are zeroed, so
+        ``y`` is the elastic part alone (the rigid-body motion removed
+        exactly, not by filtering).
 
     Returns
     -------
@@ -556,6 +567,8 @@ def observe(basis, load, C, t0, dt, n_t, quantity="displacement", *, v0=None, u0
     S = _prepare(basis, load, u0=u0, v0=v0, q_init=q_init, qd_init=qd_init, model=model,
                  modes=modes, max_error=max_error)
     Cm = np.ascontiguousarray(_modal_rows(basis, S["sel"], C))
+    if not rigid:
+        Cm[:, :basis.phi0.shape[1]] = 0.0
     y = _observe_modal(S, Cm, t0, dt, n_t, QUANTITIES[quantity], anchor_every, chunk,
                        projection)
     info = S["info"]
