@@ -26,36 +26,20 @@ Ratios are from the same run. Results are printed and written as CSV.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
-import platform
 import sys
 import time
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _common import machine, write_csv  # noqa: E402
 
 from modalsuper import _assembly as asm
 from modalsuper import fem
 from modalsuper.geometry.structured import box_mesh
 
 MAT = fem.Material(E=1.0e6, nu=0.3, rho=1000.0)
-
-
-def machine() -> str:
-    """One line describing the machine and the library versions."""
-    import numba
-    import scipy
-    import skfem
-
-    cpu = platform.processor() or "?"
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"numpy {np.__version__}, scipy {scipy.__version__}, scikit-fem "
-            f"{getattr(skfem, '__version__', '?')}, numba {numba.__version__}")
 
 
 def _arrays(body):
@@ -132,11 +116,7 @@ def main(argv=None) -> int:
     print("P2 unit cube, K and M; times in s (numba: K and M together)")
     print("columns: " + ", ".join(k for k, _ in _COLS if args.skfem_default or "default" not in k))
     rows = run(args.sizes, args.repeat, args.skfem_default)
-    with open(args.csv, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    print(f"wrote {args.csv}")
+    write_csv(rows, args.csv)
     return 0
 
 

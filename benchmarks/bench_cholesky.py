@@ -27,7 +27,6 @@ and partial pivoting (``superlu-colamd``), which is what a plain
 from __future__ import annotations
 
 import argparse
-import csv
 import gc
 import os
 import sys
@@ -41,7 +40,7 @@ from modalsuper.geometry.structured import box_mesh
 from modalsuper.linalg import available_backends, factorize_spd
 
 sys.path.insert(0, os.path.dirname(__file__))
-from bench_assembly import machine  # noqa: E402
+from _common import machine, write_csv  # noqa: E402
 
 MAT = Material(E=1.0e6, nu=0.3, rho=1000.0)
 SIGMA = -(2.0 * np.pi * 1.0) ** 2
@@ -110,11 +109,7 @@ def main(argv=None) -> int:
             print(f"{row['backend']:>20} {row['factor_s']:9.3f} {row['solve1_s']:9.4f} "
                   f"{row['solveK_s']:9.3f} {row['resid']:9.1e}", flush=True)
             gc.collect()
-    with open(args.csv, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    print(f"wrote {args.csv}")
+    write_csv(rows, args.csv)
     return 0
 
 

@@ -14,14 +14,13 @@ timed (the mesh cache is used). All numbers come from the same run.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-from bench_assembly import machine  # noqa: E402
+from _common import machine, write_csv  # noqa: E402
 
 from modalsuper.fem import FEModel, Material  # noqa: E402
 from modalsuper.geometry.shapes import horse  # noqa: E402
@@ -51,10 +50,7 @@ def main(argv=None) -> int:
         rows.append(row)
         print(f"h={h:<5} n_dofs={model.n_dofs:>7} assemble {t_asm:6.2f}s  modes {total:6.2f}s  "
               + "  ".join(f"{k} {v:.2f}s" for k, v in st.items()) + f"  [{basis.info['solver']}]")
-    with open(args.csv, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(rows, args.csv)
     return 0
 
 

@@ -16,7 +16,6 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import scipy.sparse as sp
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
@@ -183,7 +182,6 @@ class ModalBasis:
         timings = {}
         t0 = time.perf_counter()
         K, M = model.reduced()
-        T = model.T
         # H0 in reduced coordinates (T has full column rank, T q = phi0)
         q0 = _reduced_rigid(model, phi0)
         timings["reduce"] = time.perf_counter() - t0

@@ -1,7 +1,5 @@
 """load_mesh / save: round trips for every format and one clear error per bad mesh."""
 
-import warnings
-
 import meshio
 import numpy as np
 import pytest

@@ -376,7 +376,7 @@ def test_identify_bar_modes(bar):
 
 def test_longer_record_separates_modes_10_and_11(bar):
     basis = bar["basis"]
-    df = basis.freq[10] - basis.freq[9]  # 0.98 Hz; Hann needs T >= 2 / df = 2.04 s
+    # modes 10 and 11 are 0.98 Hz apart; Hann needs T >= 2 / df = 2.04 s
     line = S.line_spectrum(basis, bar["r"], bar["sset"]["velocity"])
     for T, separated in ((1.5, False), (6.0, True)):
         res = S.identify(_signals(bar, "velocity", T=T), basis, line)["far"]

@@ -137,8 +137,29 @@ def _force_vector(weights, direction):
 
 
 # -- spatial distributions ------------------------------------------------------------------
+class _Spatial:
+    """Shared part of the spatial distributions: `weights` (n_points,) -> nodal forces."""
+
+    def force_vector(self, body, direction) -> np.ndarray:
+        """Nodal force vector of a unit total force along `direction`.
+
+        Parameters
+        ----------
+        body : Body or FEModel
+        direction : array_like, shape (3,)
+            Normalised here; zero is an error.
+
+        Returns
+        -------
+        ndarray, shape (n_dofs,)
+            N per N of total force, DOF ``3 * node + component``;
+            ``F.reshape(-1, 3).sum(axis=0)`` is the unit direction.
+        """
+        return _force_vector(self.weights(body), direction)
+
+
 @dataclass(frozen=True)
-class PointForce:
+class PointForce(_Spatial):
     """A concentrated force at a point of the body, consistent nodal loads.
 
     The nodal weights are the shape functions of the containing cell at the
@@ -196,26 +217,9 @@ class PointForce:
         np.add.at(w, body.cells[cells[0]], shape(body.order, xi[0]))
         return w
 
-    def force_vector(self, body, direction) -> np.ndarray:
-        """Nodal force vector of a unit total force along `direction`.
-
-        Parameters
-        ----------
-        body : Body or FEModel
-        direction : array_like, shape (3,)
-            Normalised here; zero is an error.
-
-        Returns
-        -------
-        ndarray, shape (n_dofs,)
-            N per N of total force, DOF ``3 * node + component``;
-            ``F.reshape(-1, 3).sum(axis=0)`` is the unit direction.
-        """
-        return _force_vector(self.weights(body), direction)
-
 
 @dataclass(frozen=True)
-class NodeSetForce:
+class NodeSetForce(_Spatial):
     """A force spread over a node set by consistent surface-area weights.
 
     Node a of the set gets ``w_a = sum over boundary faces touching the set
@@ -266,26 +270,9 @@ class NodeSetForce:
                 "m^2); include edge nodes of P2 faces or use PatchTraction")
         return w / total
 
-    def force_vector(self, body, direction) -> np.ndarray:
-        """Nodal force vector of a unit total force along `direction`.
-
-        Parameters
-        ----------
-        body : Body or FEModel
-        direction : array_like, shape (3,)
-            Normalised here; zero is an error.
-
-        Returns
-        -------
-        ndarray, shape (n_dofs,)
-            N per N of total force, DOF ``3 * node + component``;
-            ``F.reshape(-1, 3).sum(axis=0)`` is the unit direction.
-        """
-        return _force_vector(self.weights(body), direction)
-
 
 @dataclass(frozen=True)
-class PatchTraction:
+class PatchTraction(_Spatial):
     """A uniform traction over a surface patch: the boundary faces whose nodes
     all belong to the node set.
 
@@ -346,20 +333,3 @@ class PatchTraction:
         w = np.zeros(body.n_points)
         np.add.at(w, nodes.ravel(), I.ravel())
         return w / I.sum()
-
-    def force_vector(self, body, direction) -> np.ndarray:
-        """Nodal force vector of a unit total force along `direction`.
-
-        Parameters
-        ----------
-        body : Body or FEModel
-        direction : array_like, shape (3,)
-            Normalised here; zero is an error.
-
-        Returns
-        -------
-        ndarray, shape (n_dofs,)
-            N per N of total force, DOF ``3 * node + component``;
-            ``F.reshape(-1, 3).sum(axis=0)`` is the unit direction.
-        """
-        return _force_vector(self.weights(body), direction)
