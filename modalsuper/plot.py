@@ -1,0 +1,472 @@
+"""Figures of the paper: sensor signals, spectra, frequency tables, conservation.
+
+Each function draws one figure of the kind in the paper (Part II, Figs. 4–5
+and 8–25) and returns a `matplotlib.figure.Figure`:
+
+- `plot_signals`: the three velocity components of one sensor against time,
+  x green, y red, z blue, as in the paper's Figs. 8, 11, 14, ...
+- `plot_spectrum`: an amplitude spectrum (one or three components) with the
+  detected peaks marked and labelled with their matched elastic modes
+  (Figs. 9–10, 12–13, ...); `f_max` gives the zoomed low-frequency view.
+- `plot_frequency_table`: the first n elastic frequencies against mode
+  number, the paper's Table 2 as a figure.
+- `plot_conservation`: energy, linear and angular momentum against time in
+  stacked panels, the pulse interval shaded.
+- `save_figure`: PNG or SVG by suffix.
+
+matplotlib is optional (extra ``plot``) and is imported only inside these
+functions: importing this module does not import it. Figures are built as
+`matplotlib.figure.Figure` objects with an Agg canvas, not through
+`matplotlib.pyplot`, so no global figure state or display is involved.
+Pass ``ax=`` to draw into an existing axes instead (a sequence of axes for
+`plot_conservation`).
+
+Examples
+--------
+>>> import numpy as np
+>>> from modalsuper.sensors import Signals
+>>> from modalsuper.plot import plot_signals, plot_spectrum
+>>> t = np.linspace(0.0, 0.1, 201)
+>>> v = np.stack([np.sin(2 * np.pi * 50 * t), 0.5 * t, 0 * t])[None]
+>>> sig = Signals(t, v, ("nose",), np.zeros((1, 3)), "velocity")
+>>> fig = plot_signals(sig, "nose")
+>>> [line.get_label() for line in fig.axes[0].get_lines()]
+['x', 'y', 'z']
+>>> fig = plot_spectrum([0.0, 10.0, 20.0], [0.0, 1.0, 0.0], peaks_hz=[10.0],
+...                     matched_modes=[4])
+>>> [txt.get_text() for txt in fig.axes[0].texts]
+['mode 4']
+"""
+
+from __future__ import annotations
+
+from numbers import Integral, Real
+from pathlib import Path
+
+import numpy as np
+
+from .sensors import COMPONENTS, Signals
+
+__all__ = [
+    "COMPONENT_COLORS",
+    "plot_signals",
+    "plot_spectrum",
+    "plot_frequency_table",
+    "plot_conservation",
+    "save_figure",
+]
+
+#: The paper's colours of the x, y and z components.
+COMPONENT_COLORS = {"x": "green", "y": "red", "z": "blue"}
+
+#: Figure suffixes `save_figure` writes, and their matplotlib format names.
+_FORMATS = {".png": "png", ".svg": "svg"}
+
+
+# -- helpers ----------------------------------------------------------------------
+def _new_axes(ax, figsize):
+    """`ax` and its figure, or a new Agg-backed figure with one axes."""
+    if ax is not None:
+        return _check_ax(ax, "ax").figure, ax
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, fig.add_subplot()
+
+
+def _check_ax(ax, name):
+    from matplotlib.axes import Axes
+
+    if not isinstance(ax, Axes):
+        raise TypeError(f"{name} must be a matplotlib Axes or None, got {type(ax).__name__}")
+    return ax
+
+
+def _array(x, name, ndim_options, what):
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers ({what}), got {x!r}") from None
+    if a.ndim not in ndim_options:
+        raise ValueError(f"{name} must have shape {what}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite ({what})")
+    return a
+
+
+def _time(t, name="t"):
+    t = _array(t, name, (1,), "(n_t,) in seconds")
+    if t.size < 1:
+        raise ValueError(f"{name} must not be empty")
+    return t
+
+
+def _components(ax, x, y3, linewidth=1.0):
+    for c, yc in zip(COMPONENTS, y3):
+        ax.plot(x, yc, color=COMPONENT_COLORS[c], label=c, linewidth=linewidth)
+
+
+# -- signals ----------------------------------------------------------------------
+def plot_signals(signals: Signals, name: str, *, ax=None):
+    """The three components of one sensor's signal against time.
+
+    Parameters
+    ----------
+    signals : Signals
+        Recorded signals, ``values`` of shape (n_sensors, 3, n_t) in
+        ``signals.units``, ``t`` in s.
+    name : str
+        The sensor to draw (one of ``signals.names``).
+    ax : matplotlib.axes.Axes, optional
+        Draw here; default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three lines labelled ``"x"``, ``"y"``, ``"z"`` coloured green, red,
+        blue (the paper's Figs. 8, 11, 14, ...); x axis time (s), y axis
+        ``signals.quantity`` in ``signals.units``.
+
+    Raises
+    ------
+    TypeError
+        `signals` is not a `Signals`, or `ax` is not an Axes.
+    KeyError
+        `name` is not a sensor of `signals` (the message lists the names).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from modalsuper.sensors import Signals
+    >>> from modalsuper.plot import plot_signals
+    >>> s = Signals(np.arange(3.0), np.zeros((1, 3, 3)), ("tail",), np.zeros((1, 3)),
+    ...             "velocity")
+    >>> plot_signals(s, "tail").axes[0].get_ylabel()
+    'velocity (m/s)'
+    """
+    if not isinstance(signals, Signals):
+        raise TypeError(f"signals must be a modalsuper.sensors.Signals, "
+                        f"got {type(signals).__name__}")
+    if name not in signals.names:
+        raise KeyError(f"name: no sensor {name!r}; sensors: {list(signals.names)}")
+    fig, ax = _new_axes(ax, (7.0, 3.5))
+    _components(ax, signals.t, signals[name])
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"{signals.quantity} ({signals.units})")
+    ax.set_title(f"sensor {name}: {signals.quantity}")
+    ax.legend(loc="upper right", title="component")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+# -- spectra ----------------------------------------------------------------------
+def _mode_label(m, name):
+    if m is None:
+        return "?"
+    if isinstance(m, (Integral, np.integer)) or (isinstance(m, Real) and float(m).is_integer()):
+        k = int(m)
+        if k < 0:
+            raise ValueError(f"{name} must hold mode numbers >= 1, or 0/None for unmatched, "
+                             f"got {m!r}")
+        return "?" if k == 0 else f"mode {k}"
+    raise ValueError(f"{name} must hold integer mode numbers or None, got {m!r}")
+
+
+def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title=None,
+                  units="m/s", ax=None):
+    """An amplitude spectrum with its peaks marked and labelled with their modes.
+
+    Parameters
+    ----------
+    freq : array_like, shape (n_f,)
+        Frequencies, Hz (e.g. from `modalsuper.spectra.amplitude_spectrum`).
+    amp : array_like, shape (n_f,) or (3, n_f)
+        Amplitude, in the signal's units; three rows are the x, y, z
+        components, drawn green, red, blue, one row is drawn black.
+    peaks_hz : array_like, shape (n_peaks,), optional
+        Detected peak frequencies, Hz; each is marked on the curve (at the
+        largest component there).
+    matched_modes : sequence, length n_peaks, optional
+        The elastic mode number (from 1) matched to each peak, as
+        `modalsuper.spectra.PeakMatch.modes`; 0 or None for an unmatched peak.
+        Each peak is labelled ``"mode k"``, or ``"?"`` when unmatched. Empty
+        (default): the peaks are marked without labels.
+    f_max : float, optional
+        Show 0 to `f_max` Hz only (the paper's zoomed low-frequency view);
+        the amplitude axis is scaled to what is shown and peaks above `f_max`
+        are neither marked nor labelled. Default: the whole spectrum.
+    title : str, optional
+        Axes title.
+    units : str, optional
+        Unit of `amp` for the axis label; default ``"m/s"`` (velocity
+        sensors).
+    ax : matplotlib.axes.Axes, optional
+        Draw here; default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The spectrum line(s), one marker line of the shown peaks (gid
+        ``"peaks"``) and one text per labelled peak, in the order of
+        `peaks_hz`.
+
+    Raises
+    ------
+    ValueError
+        Shapes disagree, values are not finite, `matched_modes` is not empty
+        and not as long as `peaks_hz`, a mode number is negative or not an
+        integer, or `f_max` is not positive.
+
+    Examples
+    --------
+    >>> from modalsuper.plot import plot_spectrum
+    >>> fig = plot_spectrum([0.0, 1.0, 2.0, 3.0], [0.0, 2.0, 0.0, 1.0],
+    ...                     peaks_hz=[1.0, 3.0], matched_modes=[7, 0])
+    >>> [txt.get_text() for txt in fig.axes[0].texts]
+    ['mode 7', '?']
+    """
+    freq = _array(freq, "freq", (1,), "(n_f,) in Hz")
+    amp = _array(amp, "amp", (1, 2), "(n_f,) or (3, n_f)")
+    if amp.shape[-1] != freq.size or (amp.ndim == 2 and amp.shape[0] != 3):
+        raise ValueError(f"amp must have shape (n_f,) or (3, n_f) with n_f = {freq.size}, "
+                         f"got {amp.shape}")
+    if freq.size < 2 or np.any(np.diff(freq) <= 0):
+        raise ValueError("freq must hold at least 2 strictly increasing frequencies (Hz)")
+    peaks = _array(peaks_hz, "peaks_hz", (1,), "(n_peaks,) in Hz")
+    modes = list(matched_modes) if matched_modes is not None else []
+    if modes and len(modes) != peaks.size:
+        raise ValueError(f"matched_modes must be empty or have one entry per peak "
+                         f"({peaks.size}), got {len(modes)}")
+    labels = [_mode_label(m, "matched_modes") for m in modes]
+    if f_max is not None:
+        if not isinstance(f_max, Real) or not np.isfinite(f_max) or f_max <= 0:
+            raise ValueError(f"f_max must be a positive frequency in Hz or None, got {f_max!r}")
+        f_max = float(f_max)
+
+    fig, ax = _new_axes(ax, (7.0, 3.5))
+    amp3 = amp[None] if amp.ndim == 1 else amp
+    if amp.ndim == 1:
+        ax.plot(freq, amp, color="black", linewidth=1.0, label="amplitude")
+    else:
+        _components(ax, freq, amp)
+    env = amp3.max(axis=0)
+
+    shown = np.ones(peaks.size, dtype=bool) if f_max is None else peaks <= f_max
+    if peaks.size:
+        pa = np.interp(peaks, freq, env)
+        ax.plot(peaks[shown], pa[shown], linestyle="none", marker="v", color="black",
+                markersize=5, gid="peaks", label="peaks")
+        for f, a, lab, keep in zip(peaks, pa, labels, shown):
+            if keep:
+                ax.annotate(lab, (f, a), xytext=(0, 6), textcoords="offset points",
+                            ha="center", va="bottom", fontsize=7, rotation=90,
+                            color="black" if lab != "?" else "0.4")
+    if f_max is not None:
+        ax.set_xlim(0.0, f_max)
+        vis = freq <= f_max
+        top = env[vis].max() if np.any(vis) else env.max()
+        ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)
+    else:
+        ax.set_xlim(max(freq[0], 0.0), freq[-1])
+        top = env.max()
+        ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel(f"amplitude ({units})")
+    if title is not None:
+        ax.set_title(str(title))
+    ax.legend(loc="upper right")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+# -- frequency table --------------------------------------------------------------
+def plot_frequency_table(freq_hz, *, n=100, ax=None):
+    """The first `n` elastic frequencies against mode number (the paper's Table 2).
+
+    Parameters
+    ----------
+    freq_hz : array_like, shape (n_modes,)
+        Elastic natural frequencies, Hz, ascending (rigid modes excluded).
+    n : int, optional
+        How many to show (default 100, as in Table 2); fewer if `freq_hz`
+        is shorter.
+    ax : matplotlib.axes.Axes, optional
+        Draw here; default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One marker line: mode number 1..n on x, frequency (Hz) on y.
+
+    Raises
+    ------
+    ValueError
+        `freq_hz` is empty, not 1-D or not finite, or `n` is not a positive
+        integer.
+
+    Examples
+    --------
+    >>> from modalsuper.plot import plot_frequency_table
+    >>> fig = plot_frequency_table([1.5, 2.0, 4.0], n=2)
+    >>> fig.axes[0].get_lines()[0].get_xdata().tolist()
+    [1, 2]
+    """
+    f = _array(freq_hz, "freq_hz", (1,), "(n_modes,) in Hz")
+    if f.size == 0:
+        raise ValueError("freq_hz must not be empty")
+    if isinstance(n, bool) or not isinstance(n, (Integral, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    k = min(int(n), f.size)
+    fig, ax = _new_axes(ax, (7.0, 3.5))
+    modes = np.arange(1, k + 1)
+    ax.plot(modes, f[:k], linestyle="-", linewidth=0.5, marker="o", markersize=3,
+            color="black")
+    ax.set_xlabel("elastic mode number")
+    ax.set_ylabel("frequency (Hz)")
+    ax.set_title(f"first {k} elastic frequencies")
+    ax.set_xlim(0, k + 1)
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+# -- conservation -----------------------------------------------------------------
+def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None, ax=None):
+    """Energy, linear and angular momentum against time, in stacked panels.
+
+    Parameters
+    ----------
+    t : array_like, shape (n_t,)
+        Times, s.
+    energy : array_like, shape (n_t,)
+        Total energy, J.
+    momentum : array_like, shape (3, n_t)
+        Linear momentum, kg m/s (x, y, z drawn green, red, blue).
+    angular_momentum : array_like, shape (3, n_t), optional
+        Angular momentum, kg m²/s; a third panel when given.
+    pulse : (float, float), optional
+        The pulse interval (t0, t1), s, with t0 <= t1, shaded in every panel
+        (gid ``"pulse"``).
+    ax : sequence of matplotlib.axes.Axes, optional
+        One axes per panel (2, or 3 with `angular_momentum`); default a new
+        figure with stacked panels sharing the time axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        Shapes disagree with `t`, values are not finite, `pulse` is not an
+        ordered pair of times, or `ax` has the wrong length.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from modalsuper.plot import plot_conservation
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> fig = plot_conservation(t, np.ones(11), np.zeros((3, 11)), pulse=(0.0, 0.1))
+    >>> len(fig.axes)
+    2
+    """
+    t = _time(t)
+    n_t = t.size
+    e = _array(energy, "energy", (1,), f"(n_t,) = ({n_t},) in J")
+    if e.shape != (n_t,):
+        raise ValueError(f"energy must have shape (n_t,) = ({n_t},), got {e.shape}")
+    panels = [("momentum", momentum, "linear momentum (kg m/s)")]
+    if angular_momentum is not None:
+        panels.append(("angular_momentum", angular_momentum, "angular momentum (kg m²/s)"))
+    data = []
+    for name, x, label in panels:
+        a = _array(x, name, (2,), f"(3, n_t) = (3, {n_t})")
+        if a.shape != (3, n_t):
+            raise ValueError(f"{name} must have shape (3, n_t) = (3, {n_t}), got {a.shape}")
+        data.append((a, label))
+    if pulse is not None:
+        try:
+            t0, t1 = (float(v) for v in pulse)
+        except (TypeError, ValueError):
+            raise ValueError(f"pulse must be a pair (t0, t1) in seconds, got {pulse!r}") from None
+        if not (np.isfinite(t0) and np.isfinite(t1) and t0 <= t1):
+            raise ValueError(f"pulse must be finite times with t0 <= t1, got {pulse!r}")
+    n_panels = 1 + len(data)
+
+    if ax is None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7.0, 2.2 * n_panels + 0.4), layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = list(np.atleast_1d(fig.subplots(n_panels, 1, sharex=True)))
+    else:
+        axes = [ax] if not isinstance(ax, (list, tuple, np.ndarray)) else list(np.ravel(ax))
+        if len(axes) != n_panels:
+            raise ValueError(f"ax must hold {n_panels} axes (energy, momentum"
+                             f"{', angular momentum' if n_panels == 3 else ''}), got {len(axes)}")
+        for i, a in enumerate(axes):
+            _check_ax(a, f"ax[{i}]")
+        fig = axes[0].figure
+
+    axes[0].plot(t, e, color="black", linewidth=1.0, label="energy")
+    axes[0].set_ylabel("energy (J)")
+    axes[0].ticklabel_format(axis="y", useOffset=False)
+    for a, (x, label) in zip(axes[1:], data):
+        _components(a, t, x)
+        a.set_ylabel(label)
+        a.legend(loc="best", ncols=3, fontsize=8)
+    for a in axes:
+        if pulse is not None:
+            a.axvspan(t0, t1, color="0.85", zorder=0, gid="pulse",
+                      label="pulse" if a is axes[0] else None)
+        a.grid(True, alpha=0.3)
+    if pulse is not None:
+        axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    return fig
+
+
+# -- saving -----------------------------------------------------------------------
+def save_figure(fig, path, *, dpi=100) -> Path:
+    """Write a figure as PNG or SVG, by the suffix of `path`.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or os.PathLike
+        Ending in ``.png`` or ``.svg`` (any case); missing folders are
+        created.
+    dpi : int, optional
+        Resolution, dots per inch (default 100; PNG only in effect).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    TypeError
+        `fig` is not a Figure.
+    ValueError
+        Another suffix, or `dpi` not positive.
+    """
+    from matplotlib.figure import Figure
+
+    if not isinstance(fig, Figure):
+        raise TypeError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
+    path = Path(path)
+    fmt = _FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise ValueError(f"path must end in one of {sorted(_FORMATS)}, got {str(path)!r}")
+    if isinstance(dpi, bool) or not isinstance(dpi, Real) or not np.isfinite(dpi) or dpi <= 0:
+        raise ValueError(f"dpi must be a positive number, got {dpi!r}")
+    if fig.canvas is None or type(fig.canvas).__name__ == "FigureCanvasBase":
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        FigureCanvasAgg(fig)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi, format=fmt)
+    return path
