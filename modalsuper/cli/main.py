@@ -15,10 +15,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"modalsuper {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from . import modes, run
+    from . import demo, modes, run
 
     modes.add_parser(sub)
     run.add_parser(sub)
+    demo.add_parser(sub)
     return parser
 
 

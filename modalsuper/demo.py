@@ -1,0 +1,558 @@
+"""The paper's experiment on the built-in horse, end to end (``modalsuper demo``).
+
+An elastic horse (E = 1 MPa, nu = 0.3, rho = 1000 kg/m^3, P2 tetrahedra)
+moving toward -x at 0.1 m/s hits a rigid wall (restitution 1, half-sine
+pulse of the default `WallImpact` duration) and bounces off. Six velocity
+sensors (`sensors.paper_sensors`: left foreleg, left hindleg, nose, left
+ear, tail, belly) record it; their spectra are matched to the modal
+frequencies, and energy and momentum are checked against the impulse. Two
+variants:
+
+- ``constrained``: a rigid block (`DEFAULT_INSERT_BOX`) in the torso, free
+  along x only (the paper's Fig. 3 / Table 2; dim H0 = 1);
+- ``free``: no block (dim H0 = 6). The horse bounces and tumbles; its rigid
+  motion is removed exactly through the modal coordinates (``observe(...,
+  rigid=False)``, as `spectra.elastic_signals`) before the spectra. This is
+  the case the paper could not analyse.
+
+Sampling rule
+-------------
+Chosen from the modal frequencies of each variant (`sampling_plan`):
+
+- ``fs = ceil(FS_FACTOR * f_top)`` with ``f_top`` the highest elastic mode
+  kept (all modes of the basis enter the response), ``FS_FACTOR = 2.5``:
+  every mode that carries energy is below the Nyquist frequency ``fs / 2 =
+  1.25 f_top`` (checked with `spectra.check_aliasing`; modes beyond the
+  basis are truncated, their share of the load is reported as
+  ``truncation.load_participation_omitted``).
+- ``T = clip(k / df_min, T_MIN, t_max)``: ``df_min`` the smallest gap
+  between the first ``N_RESOLVE = 20`` elastic frequencies and ``k`` the
+  Hann window's -6 dB main-lobe width in bins (2.0, `spectra.window_info`),
+  so that this closest pair is separated, unless the cap ``t_max`` (600 s by
+  default, 120 s with ``quick``) stops it; clusters that stay unresolved are
+  listed (``record.unresolved`` and the per-sensor notes).
+
+The record runs from t = 0 (the start of the pulse) for ``T`` seconds; the
+spectra use the samples after the pulse (pure sinusoids there), with the
+Hann window and the mean removed.
+
+summary.json
+------------
+``mesh``
+    ``n_nodes``, ``n_cells``, ``order`` (1 or 2), ``n_dofs`` (unconstrained
+    displacement DOFs, ``3 n_nodes``) of the constrained variant's mesh (the
+    free variant's, meshed without the insert region, is under
+    ``variants.free.mesh``).
+``material``
+    ``E`` (Pa), ``nu`` (-), ``rho`` (kg/m^3).
+``settings``
+    ``h`` (m), ``order``, ``n_modes``, ``quick`` (bool), ``speed`` (m/s),
+    ``restitution``, ``shape``, ``fs_factor``, ``n_resolve``, ``t_max`` (s),
+    ``window``.
+``variants.constrained``, ``variants.free``
+    ``n_rigid``
+        dim H0 (1 and 6).
+    ``rigid_labels``
+        The rigid motions (e.g. ``["x"]``).
+    ``n_dofs``
+        DOFs of the FE model (after the insert's master-slave reduction).
+    ``mesh``
+        As the top-level ``mesh``, for this variant.
+    ``freq_hz``
+        Elastic frequencies, Hz, ascending (mode 1 first).
+    ``impact``
+        ``speed`` (m/s), ``duration`` (s, the pulse), ``impulse`` (N s,
+        ``(1 + e) m v``), ``mass`` (kg).
+    ``record``
+        ``fs`` (Hz), ``t_end`` (s, record length), ``n_t`` (samples),
+        ``t_spectrum_start`` (s, first sample used in the spectra),
+        ``resolution_hz`` (Hann -6 dB width ``k / T_spectrum``),
+        ``f_top_hz``, ``nyquist_hz``, ``df_min_hz`` (closest pair among the
+        first ``n_resolve`` modes), ``pair`` (its two mode numbers),
+        ``t_needed_s`` (``k / df_min``), ``capped`` (bool: T < t_needed),
+        ``unresolved`` (list of clusters among the first ``n_resolve``
+        modes closer than the resolution: mode numbers), ``aliased`` (list
+        of modes above Nyquist with energy; empty by the rule).
+    ``truncation``
+        ``load_participation_omitted`` (fraction of ``F^T M^-1 F`` that
+        the modes of the basis do not carry), ``effective_mass_kept``
+        (x..rz fractions carried by H0 plus the kept modes).
+    ``conservation``
+        ``energy_rel_drift`` (energy after the pulse, max variation /
+        scale), ``momentum_rel_error`` (momentum change minus impulse in the
+        free directions, / scale), ``angular_momentum_rel_error``,
+        ``work_rel_error``, ``route_rel_error`` (modal vs nodal), ``ok``
+        (all within `tolerances`), ``energy_J`` (after the pulse),
+        ``energy_before_J`` (the approach, rigid kinetic energy), ``work_J``
+        (work of the wall force over the pulse, modal route),
+        ``held`` (directions held by the insert), ``reaction_max``
+        ({direction: max |impulse of the reaction|}, N s or N m s).
+    ``sensors``
+        ``{name: {position (m, 3), peaks_hz, peak_amplitude (m/s),
+        matched_modes (mode number or null per peak), predicted_modes,
+        missed_modes, precision, recall (null when undefined), notes}}``.
+    ``timings_s``
+        Seconds per stage: ``body``, ``assemble``, ``modes`` (eigen-solve
+        or cache read), ``response``, ``spectra``, ``conservation``,
+        ``export`` and ``total``; ``cache_hit`` (bool) is kept in
+        ``basis_cache_hit`` next to it.
+``timings_s``
+    ``total`` (s) of the whole demo, and ``write`` (report and files).
+``figures``
+    File names under ``figures/`` (empty when `modalsuper.plot` is not
+    available; ``figures_note`` says why).
+
+results.h5
+----------
+::
+
+    /<variant>/time                        (n_t,) s, from the start of the pulse
+    /<variant>/velocity/<sensor>           (3, n_t) m/s, full velocity (rigid part included)
+    /<variant>/velocity_elastic/<sensor>   (3, n_t) m/s, the rigid (H0) part removed exactly
+    /<variant>/spectrum/freq               (n_f,) Hz
+    /<variant>/spectrum/<sensor>           (n_f,) m/s, sqrt(sum_c A_c^2) of the elastic part
+    /<variant>/freq_hz                     (n_modes,) elastic frequencies
+    attrs of /<variant>: n_rigid, fs, t_spectrum_start, summary (JSON of the variant)
+
+with ``<variant>`` in ``constrained``, ``free``; each sensor dataset has the
+attribute ``position`` (3,) m.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
+           "write_demo", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
+
+log = logging.getLogger(__name__)
+
+#: fs >= FS_FACTOR x the highest kept mode frequency.
+FS_FACTOR = 2.5
+#: The record aims to resolve the closest pair among the first N_RESOLVE modes.
+N_RESOLVE = 20
+#: Shortest record, s (whatever the gaps).
+T_MIN = 20.0
+#: The two variants, in report order.
+VARIANTS = ("constrained", "free")
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """Settings of the demo (`DEFAULT`, `QUICK`).
+
+    Attributes
+    ----------
+    h : float
+        Mesh size, m.
+    order : int
+        Element order.
+    n_modes : int
+        Elastic modes computed and used.
+    t_max : float
+        Cap of the record length, s.
+    fs_factor, n_resolve : float, int
+        The sampling rule (module docstring).
+    E, nu, rho : float
+        Material, Pa, -, kg/m^3.
+    speed, restitution : float
+        Impact, m/s and -.
+    shape : str
+        Pulse shape.
+    window : str
+        Spectral window.
+    quick : bool
+    """
+
+    h: float = 0.15
+    order: int = 2
+    n_modes: int = 100
+    t_max: float = 600.0
+    fs_factor: float = FS_FACTOR
+    n_resolve: int = N_RESOLVE
+    E: float = 1.0e6
+    nu: float = 0.3
+    rho: float = 1000.0
+    speed: float = 0.1
+    restitution: float = 1.0
+    shape: str = "half-sine"
+    window: str = "hann"
+    quick: bool = False
+
+
+DEFAULT = DemoConfig()
+QUICK = replace(DEFAULT, n_modes=30, t_max=120.0, quick=True)
+
+
+def sampling_plan(freq_hz, *, fs_factor=FS_FACTOR, n_resolve=N_RESOLVE, t_max=600.0,
+                  t_min=T_MIN, window="hann", pulse=0.0) -> dict:
+    """Sampling rate and record length from the modal frequencies.
+
+    ``fs = ceil(fs_factor * max(freq_hz))`` and ``T = clip(k / df_min, t_min,
+    t_max) + pulse``, ``df_min`` the smallest gap among the first `n_resolve`
+    frequencies, ``k`` the window's -6 dB main-lobe width in bins.
+
+    Parameters
+    ----------
+    freq_hz : array_like, shape (n_modes,)
+        Elastic frequencies, Hz, ascending.
+    fs_factor : float, optional
+    n_resolve : int, optional
+    t_max, t_min : float, optional
+        Bounds of the analysed record length, s.
+    window : str, optional
+    pulse : float, optional
+        Pulse duration, s: the record is this much longer (the spectra
+        start after it).
+
+    Returns
+    -------
+    dict
+        ``fs``, ``t_end``, ``n_t``, ``t_spectrum``, ``k``, ``f_top_hz``,
+        ``nyquist_hz``, ``df_min_hz``, ``pair``, ``t_needed_s``, ``capped``.
+
+    Examples
+    --------
+    >>> from modalsuper.demo import sampling_plan
+    >>> p = sampling_plan([1.0, 1.1, 2.0, 4.0], n_resolve=3, t_max=100.0)
+    >>> p["fs"], round(p["t_needed_s"], 6), p["capped"]
+    (10.0, 20.0, False)
+    """
+    from .spectra import window_info
+
+    f = np.sort(np.asarray(freq_hz, dtype=float))
+    if f.size < 2 or not np.all(f > 0):
+        raise ValueError(f"freq_hz needs at least 2 positive frequencies, got {f!r}")
+    f_top = float(f.max())
+    fs = float(math.ceil(fs_factor * f_top))
+    k = window_info(window, 1024).resolution_bins
+    head = f[:max(2, int(n_resolve))]
+    gaps = np.diff(head)
+    j = int(np.argmin(gaps))
+    df_min = float(gaps[j])
+    t_needed = k / df_min if df_min > 0 else math.inf
+    t_spec = float(min(max(t_needed, t_min), t_max))
+    n_spec = int(math.ceil(t_spec * fs))
+    n_pulse = int(math.ceil(pulse * fs))
+    return dict(fs=fs, t_end=(n_pulse + n_spec - 1) / fs, n_t=n_pulse + n_spec,
+                t_spectrum=n_spec / fs, i_spectrum=n_pulse, k=float(k), f_top_hz=f_top,
+                nyquist_hz=0.5 * fs, df_min_hz=df_min, pair=[j + 1, j + 2],
+                t_needed_s=float(t_needed), capped=bool(t_needed > t_max))
+
+
+def _clusters_of(freq_hz, n_resolve, res_hz):
+    f = np.asarray(freq_hz[:n_resolve])
+    out, cur = [], [1]
+    for i in range(1, f.size):
+        if f[i] - f[i - 1] < res_hz:
+            cur.append(i + 1)
+        else:
+            if len(cur) > 1:
+                out.append(cur)
+            cur = [i + 1]
+    if len(cur) > 1:
+        out.append(cur)
+    return out
+
+
+def _mesh_info(body):
+    return dict(n_nodes=int(body.points.shape[0]), n_cells=int(body.cells.shape[0]),
+                order=int(body.order), n_dofs=int(3 * body.points.shape[0]))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    return x
+
+
+def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> dict:
+    """One variant of the experiment: body, modes, impact, signals, spectra, balance.
+
+    Parameters
+    ----------
+    variant : {"constrained", "free"}
+    config : DemoConfig, optional
+    cache : bool, optional
+        Use the modal-basis cache.
+    cache_dir : path-like, optional
+    progress : callable, optional
+        Called with a message at each stage.
+
+    Returns
+    -------
+    dict
+        ``summary`` (the JSON-ready entry of ``variants.<variant>``), and the
+        objects behind it: ``body``, ``model``, ``basis``, ``table`` (the
+        frequency table, `ModalBasis.table`), ``t``, ``velocity`` and
+        ``velocity_elastic`` (`Signals`, full record), ``spec_freq`` (Hz)
+        and ``spectrum`` (n_sensors, n_f) m/s, ``balance`` (`Balance`).
+    """
+    from .basis_cache import get_basis
+    from .conservation import balance
+    from .constraints import RigidInsert
+    from .fem import FEModel, Material
+    from .geometry.shapes import DEFAULT_INSERT_BOX, horse
+    from .loads import WallImpact
+    from .modes import effective_mass
+    from .response import modal_response, observe
+    from .run import _load_norm2
+    from .sensors import SensorSet, Signals, paper_sensors
+    from .spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
+
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    say = progress or (lambda m: None)
+    tm = {}
+    t0 = time.perf_counter()
+    insert = DEFAULT_INSERT_BOX if variant == "constrained" else None
+    body = horse(h=config.h, order=config.order, insert=insert)
+    tm["body"] = time.perf_counter() - t0
+    say(f"[{variant}] body: {body!r}")
+
+    t0 = time.perf_counter()
+    cons = RigidInsert("insert", free=("x",)) if insert is not None else None
+    material = Material(E=config.E, nu=config.nu, rho=config.rho)
+    model = FEModel.from_body(body, material, constraints=cons)
+    tm["assemble"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    basis = get_basis(model, n_modes=config.n_modes, cache=cache, cache_dir_path=cache_dir,
+                      progress=say)
+    tm["modes"] = time.perf_counter() - t0
+    hit = bool(basis.info.get("cache_hit"))
+    say(f"[{variant}] modes: {basis.n_modes} elastic ({basis.freq[0]:.4g}..{basis.freq[-1]:.4g}"
+        f" Hz), dim H0 = {basis.n_rigid} {'(cache)' if hit else ''}")
+
+    t0 = time.perf_counter()
+    wall = WallImpact(speed=config.speed, restitution=config.restitution, shape=config.shape)
+    load, v0 = wall.build(model)
+    pulse = float(load.history.duration)
+    plan = sampling_plan(basis.freq, fs_factor=config.fs_factor, n_resolve=config.n_resolve,
+                         t_max=config.t_max, window=config.window, pulse=pulse)
+    fs, n_t = plan["fs"], plan["n_t"]
+    sset = SensorSet.from_body(body, paper_sensors("velocity"))
+    kw = dict(v0=v0, model=model, projection="numba")
+    full = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", **kw)
+    elas = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", rigid=False, **kw)
+    t = full.t
+    velocity = Signals.from_rows(t, full.y, sset)
+    velocity_el = Signals.from_rows(t, elas.y, sset)
+    tm["response"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    i0 = plan["i_spectrum"]
+    while t[i0] < pulse:  # first sample at or after the end of the pulse
+        i0 += 1
+    post = Signals.from_rows(t[i0:], elas.y[:, i0:], sset)
+    r_end = modal_response(basis, load, [t[i0]], v0=v0, model=model, derivatives=(0, 1))
+    line = line_spectrum(basis, r_end, sset, quantity="velocity")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        aliased = check_aliasing(line, fs, warn=False)
+        ident = identify(post, basis, line, window=config.window)
+    for w in caught:
+        log.warning("%s", w.message)
+    freq_s, A = amplitude_spectrum(post.values, fs, window=config.window, axis=-1)
+    spectrum = np.sqrt((A**2).sum(axis=1))
+    res_hz = next(iter(ident.values()))["resolution_hz"] if ident else float("nan")
+    tm["spectra"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    t_bal = np.concatenate([[0.0], np.linspace(pulse, t[-1], 201)])
+    r_bal = modal_response(basis, load, t_bal, v0=v0, model=model, derivatives=(0, 1))
+    bal = balance(model, basis, load, r_bal)
+    Fn2 = _load_norm2(model, load.F)
+    p_all = np.concatenate([basis.phi0.T @ load.F, basis.phi.T @ load.F])
+    omitted = max(1.0 - float(p_all @ p_all) / Fn2, 0.0) if Fn2 > 0 else 0.0
+    eff = effective_mass(model, np.hstack([basis.phi0, basis.phi])).sum(axis=0)
+    tm["conservation"] = time.perf_counter() - t0
+
+    from .constraints import MOTIONS
+    worst = np.abs(bal.reaction).max(axis=1)
+    sensors = {}
+    for i, name in enumerate(sset.names):
+        r = ident[name]
+        sensors[name] = dict(
+            position=np.asarray(velocity.positions[i]),
+            peaks_hz=r["peaks_hz"], peak_amplitude=r["peak_amplitude"],
+            matched_modes=r["matched_modes"], predicted_modes=r["predicted_modes"],
+            missed_modes=r["missed_modes"], precision=r["precision"], recall=r["recall"],
+            notes=r["notes"])
+    summary = dict(
+        n_rigid=int(basis.n_rigid), rigid_labels=list(basis.rigid_labels),
+        n_dofs=int(model.n_dofs), mesh=_mesh_info(body), freq_hz=basis.freq,
+        impact=dict(speed=config.speed, restitution=config.restitution, shape=config.shape,
+                    duration=pulse, impulse=float(load.history.impulse),
+                    mass=float(model.total_mass)),
+        record=dict(fs=fs, t_end=float(t[-1]), n_t=int(n_t), t_spectrum_start=float(t[i0]),
+                    t_spectrum=float(post.n_t / fs), resolution_hz=res_hz,
+                    f_top_hz=plan["f_top_hz"], nyquist_hz=plan["nyquist_hz"],
+                    df_min_hz=plan["df_min_hz"], pair=plan["pair"],
+                    t_needed_s=plan["t_needed_s"], capped=plan["capped"],
+                    unresolved=_clusters_of(basis.freq, config.n_resolve, res_hz),
+                    aliased=[a.mode for a in aliased]),
+        truncation=dict(load_participation_omitted=omitted,
+                        effective_mass_kept=dict(zip(MOTIONS, map(float, eff)))),
+        conservation=dict(energy_rel_drift=bal.energy_drift,
+                          momentum_rel_error=bal.momentum_error,
+                          angular_momentum_rel_error=bal.angular_momentum_error,
+                          work_rel_error=bal.work_error, route_rel_error=bal.route_error,
+                          ok=bool(bal.ok), energy_J=float(bal.energy[0]),
+                          energy_before_J=float(bal.energy_before),
+                          work_J=float(bal.work.modal),
+                          held=list(bal.held),
+                          reaction_max={m: float(worst[MOTIONS.index(m)]) for m in bal.held}),
+        sensors=sensors,
+        timings_s=dict(tm, total=sum(tm.values())), basis_cache_hit=hit,
+    )
+    say(f"[{variant}] fs {fs:g} Hz, T {t[-1]:.4g} s ({n_t} samples); conservation: "
+        f"energy drift {bal.energy_drift:.2e}, momentum error {bal.momentum_error:.2e}")
+    return dict(summary=_jsonable(summary), body=body, model=model, basis=basis,
+                table=basis.table(model), t=t, velocity=velocity, velocity_elastic=velocity_el,
+                spec_freq=freq_s, spectrum=spectrum, balance=bal, i_spectrum=i0)
+
+
+def run_demo(config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> dict:
+    """Both variants (`run_variant`): ``{"constrained": ..., "free": ...}``."""
+    return {v: run_variant(v, config, cache=cache, cache_dir=cache_dir, progress=progress)
+            for v in VARIANTS}
+
+
+def _write_h5(runs, path):
+    import h5py
+
+    from .cache import atomic_path
+
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            for v, r in runs.items():
+                g = f.create_group(v)
+                g.create_dataset("time", data=r["t"])
+                for key in ("velocity", "velocity_elastic"):
+                    sig = r[key]
+                    for i, name in enumerate(sig.names):
+                        d = g.create_dataset(f"{key}/{name}", data=sig.values[i])
+                        d.attrs["position"] = np.asarray(sig.positions[i])
+                        d.attrs["units"] = sig.units
+                g.create_dataset("spectrum/freq", data=r["spec_freq"])
+                for i, name in enumerate(r["velocity"].names):
+                    g.create_dataset(f"spectrum/{name}", data=r["spectrum"][i])
+                g.create_dataset("freq_hz", data=r["basis"].freq)
+                s = r["summary"]
+                g.attrs["n_rigid"] = s["n_rigid"]
+                g.attrs["fs"] = s["record"]["fs"]
+                g.attrs["t_spectrum_start"] = s["record"]["t_spectrum_start"]
+                g.attrs["summary"] = json.dumps(s)
+    return path
+
+
+def _figures(runs, fig_dir):
+    """Figures through `modalsuper.plot` when it imports and works; (files, note)."""
+    try:
+        from . import plot
+    except Exception as exc:  # noqa: BLE001 - optional, written concurrently
+        return [], f"modalsuper.plot is not available ({type(exc).__name__}: {exc})"
+    files = []
+    try:
+        fig_dir.mkdir(parents=True, exist_ok=True)
+        for v, r in runs.items():
+            s = r["summary"]
+            name = f"{v}_frequencies.png"
+            plot.save_figure(plot.plot_frequency_table(r["basis"].freq, n=100), fig_dir / name)
+            files.append(name)
+            for i, sn in enumerate(r["velocity"].names):
+                name = f"{v}_{sn}_signal.png"
+                plot.save_figure(plot.plot_signals(r["velocity"], sn), fig_dir / name)
+                files.append(name)
+                se = s["sensors"][sn]
+                name = f"{v}_{sn}_spectrum.png"
+                plot.save_figure(plot.plot_spectrum(
+                    r["spec_freq"], r["spectrum"][i], peaks_hz=se["peaks_hz"],
+                    matched_modes=se["matched_modes"], f_max=s["record"]["nyquist_hz"],
+                    title=f"{v}: {sn}"), fig_dir / name)
+                files.append(name)
+            b = r["balance"]
+            name = f"{v}_conservation.png"
+            plot.save_figure(plot.plot_conservation(b.t, b.energy, b.momentum[:3],
+                                                    b.momentum[3:], pulse=(b.t_start, b.t_end)),
+                             fig_dir / name)
+            files.append(name)
+    except Exception as exc:  # noqa: BLE001
+        return files, f"modalsuper.plot failed ({type(exc).__name__}: {exc}); figures incomplete"
+    return files, None
+
+
+def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) -> dict:
+    """Write summary.json, results.h5, body.vtu, body_free.vtu, figures and the report.
+
+    Parameters
+    ----------
+    runs : dict
+        From `run_demo`.
+    out_dir : path-like
+    config : DemoConfig
+    figures : bool, optional
+    progress : callable, optional
+
+    Returns
+    -------
+    dict
+        The summary (as written to summary.json).
+    """
+    from .export import write_modes_vtu
+    from .report import write_report
+
+    say = progress or (lambda m: None)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):
+        ts = time.perf_counter()
+        write_modes_vtu(runs[v]["body"], runs[v]["basis"], out / fname)
+        tv = runs[v]["summary"]["timings_s"]
+        tv["export"] = time.perf_counter() - ts
+        tv["total"] = tv["total"] + tv["export"]
+    _write_h5(runs, out / "results.h5")
+    fig_files, fig_note = _figures(runs, out / "figures") if figures else ([], "disabled")
+    c = runs["constrained"]
+    summary = dict(
+        mesh=c["summary"]["mesh"],
+        material=dict(E=config.E, nu=config.nu, rho=config.rho),
+        settings=dict(h=config.h, order=config.order, n_modes=config.n_modes,
+                      quick=config.quick, speed=config.speed, restitution=config.restitution,
+                      shape=config.shape, fs_factor=config.fs_factor,
+                      n_resolve=config.n_resolve, t_max=config.t_max, window=config.window),
+        variants={v: runs[v]["summary"] for v in VARIANTS},
+        figures=fig_files, figures_note=fig_note,
+        timings_s={},
+    )
+    tables = {v: runs[v]["table"] for v in VARIANTS}
+    summary["timings_s"]["write"] = time.perf_counter() - t0
+    summary["timings_s"]["total"] = (sum(runs[v]["summary"]["timings_s"]["total"]
+                                         for v in VARIANTS) + summary["timings_s"]["write"])
+    summary = _jsonable(summary)
+    write_report(summary, tables, out)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "
+        f"report.html{', figures/' if fig_files else ''}")
+    return summary

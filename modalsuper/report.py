@@ -1,0 +1,275 @@
+"""Markdown and HTML report of the demo (`modalsuper.demo`).
+
+`demo_markdown` turns the demo summary (the content of ``summary.json``) and
+the frequency tables into Markdown; `markdown_to_html` is a minimal converter
+for exactly the subset it writes (headings, paragraphs, bullet lists, pipe
+tables, fenced code, images, ``**bold**`` and ``code``), so the HTML report
+needs no extra dependency. `write_report` writes ``report.md`` and
+``report.html`` with the same content.
+"""
+
+from __future__ import annotations
+
+import html
+import re
+from pathlib import Path
+
+__all__ = ["demo_markdown", "markdown_to_html", "write_report", "SAMPLING_RULE"]
+
+#: The sampling rule, stated in the report (`modalsuper.demo.sampling_plan`).
+SAMPLING_RULE = (
+    "Sampling rule: fs = ceil({fs_factor} x f_top), f_top the highest elastic mode kept "
+    "(so every mode carrying energy lies below the Nyquist frequency 1.25 f_top; checked "
+    "with check_aliasing); record length T = clip(k / df_min, {t_min:g} s, {t_max:g} s) "
+    "after the pulse, df_min the smallest gap among the first {n_resolve} elastic "
+    "frequencies and k = 2.0 the Hann window's -6 dB main-lobe width in bins (the spectra "
+    "start at the first sample after the pulse; Hann window, mean removed). Clusters "
+    "closer than the resulting resolution k / T stay unresolved and are listed."
+)
+
+_NAMES = {"constrained": "Constrained horse (rigid block free along x; dim H0 = 1)",
+          "free": "Free horse (no block; dim H0 = 6; rigid motion removed exactly)"}
+
+
+def _f(x, fmt=".4g"):
+    return "n/a" if x is None else format(x, fmt)
+
+
+def _list(xs, fmt=".4g", limit=None):
+    xs = list(xs)
+    more = ""
+    if limit is not None and len(xs) > limit:
+        more, xs = f" ... (+{len(xs) - limit})", xs[:limit]
+    return ", ".join("-" if v is None else format(v, fmt) if isinstance(v, float) else str(v)
+                     for v in xs) + more
+
+
+def _table(rows, header):
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return out
+
+
+def _freq_table(s, table, n=100):
+    rows = [(f"H0-{i + 1}", "0 (rigid: " + lab + ")", "", "", "")
+            for i, lab in enumerate(s["rigid_labels"])]
+    for r in table[:n]:
+        rows.append((int(r["mode"]), f"{r['freq_hz']:.6g}", f"{r['x']:.3g}", f"{r['y']:.3g}",
+                     f"{r['z']:.3g}"))
+    return _table(rows, ["mode", "freq (Hz)", "eff. mass x", "eff. mass y", "eff. mass z"])
+
+
+def demo_markdown(summary, tables=None) -> str:
+    """The demo report as Markdown.
+
+    Parameters
+    ----------
+    summary : dict
+        As written to ``summary.json`` (`modalsuper.demo.write_demo`).
+    tables : dict of str to structured ndarray, optional
+        Per variant, `ModalBasis.table` (mode, freq_hz, effective masses);
+        without it the table lists frequencies only.
+
+    Returns
+    -------
+    str
+    """
+    from .demo import T_MIN
+
+    st = summary["settings"]
+    m, mat = summary["mesh"], summary["material"]
+    L = ["# modalsuper demo: the elastic horse hits a rigid wall", ""]
+    L += [f"After *Animal Shapes, Modal Analysis, and Visualization of Motion (II)*: the horse "
+          f"moving toward -x at {st['speed']:g} m/s hits a rigid wall (restitution "
+          f"{st['restitution']:g}, {st['shape']} pulse of the default duration 2 L / c) and "
+          "bounces off; six velocity sensors (left foreleg, left hindleg, nose, left ear, tail, "
+          "belly); their spectra are matched with the modal frequencies; energy and momentum "
+          "are checked against the impulse. The response is the closed-form modal solution "
+          "(no time stepping).", ""]
+    L += [f"- mesh: built-in horse, h = {st['h']:g} m, P{m['order']}, {m['n_nodes']} nodes, "
+          f"{m['n_cells']} cells, {m['n_dofs']} DOFs (constrained variant)",
+          f"- material: E = {mat['E']:g} Pa, nu = {mat['nu']:g}, rho = {mat['rho']:g} kg/m^3",
+          f"- modes: {st['n_modes']} elastic modes per variant"
+          + (" (**--quick** run: fewer modes, shorter record)" if st["quick"] else ""),
+          "- variants: **constrained** (rigid block in the torso, free along x only: the "
+          "paper's Fig. 3 / Table 2) and **free** (no block; the case the paper could not "
+          "analyse: its rigid motion is removed exactly through the modal coordinates before "
+          "the spectra)", ""]
+    L += ["## Sampling", "",
+          SAMPLING_RULE.format(fs_factor=st["fs_factor"], t_min=T_MIN, t_max=st["t_max"],
+                               n_resolve=st["n_resolve"]), ""]
+    rows = []
+    for v, s in summary["variants"].items():
+        r = s["record"]
+        rows.append((v, f"{r['f_top_hz']:.4g}", f"{r['fs']:g}", f"{r['t_spectrum']:.4g}",
+                     r["n_t"], f"{r['resolution_hz']:.3g}",
+                     f"{r['df_min_hz']:.3g} (modes {r['pair'][0]}, {r['pair'][1]})",
+                     f"{r['t_needed_s']:.4g}" + (" (capped)" if r["capped"] else ""),
+                     _list(r["aliased"]) or "none"))
+    L += _table(rows, ["variant", "f_top (Hz)", "fs (Hz)", "T analysed (s)", "samples",
+                       "resolution (Hz)", "df_min (Hz)", "T needed (s)", "aliased modes"])
+    L += [""]
+    for v, s in summary["variants"].items():
+        r = s["record"]
+        if r["unresolved"]:
+            L += [f"- {v}: clusters among the first {st['n_resolve']} modes that stay "
+                  f"unresolved at {r['resolution_hz']:.3g} Hz: "
+                  + "; ".join("modes " + ", ".join(map(str, c)) for c in r["unresolved"])]
+    L += [""]
+
+    for v, s in summary["variants"].items():
+        L += [f"## {_NAMES.get(v, v)}", ""]
+        imp, c, tr = s["impact"], s["conservation"], s["truncation"]
+        L += [f"- dim H0 = {s['n_rigid']} ({', '.join(s['rigid_labels'])}); FE DOFs "
+              f"{s['n_dofs']}; mesh {s['mesh']['n_nodes']} nodes, {s['mesh']['n_cells']} cells",
+              f"- impact: speed {imp['speed']:g} m/s, pulse {imp['duration']:.4g} s, impulse "
+              f"{imp['impulse']:.6g} N s (mass {imp['mass']:.6g} kg)",
+              f"- truncation: load participation omitted by the {len(s['freq_hz'])} modes "
+              f"{tr['load_participation_omitted']:.3g} (share of F^T M^-1 F, a worst case "
+              "that ignores the pulse's time shape: the half-sine's spectrum falls off above "
+              "~1.5 / duration, so the modes above the basis are weakly excited but not "
+              "zero; the signals are those of the truncated model); effective mass kept "
+              + ", ".join(f"{k} {val:.3f}" for k, val in tr["effective_mass_kept"].items()), ""]
+        L += ["### Conservation", "",
+              f"- energy after the pulse {c['energy_J']:.6g} J (before: {c['energy_before_J']:.6g}"
+              f" J, work of the wall force {c['work_J']:.6g} J); relative drift "
+              f"{c['energy_rel_drift']:.2e}. The wall is a prescribed force pulse "
+              "(`WallImpact`: impulse (1 + e) m v on the contact patch), not a unilateral "
+              "contact: its work on the deforming patch is what it is, and the energy after "
+              "the pulse is not bounded by the approach energy.",
+              f"- momentum change minus impulse (free directions) {c['momentum_rel_error']:.2e};"
+              f" angular {c['angular_momentum_rel_error']:.2e}",
+              f"- work minus energy change {c['work_rel_error']:.2e}; modal vs nodal route "
+              f"{c['route_rel_error']:.2e}; all within tolerance: **{c['ok']}**"]
+        if c["held"]:
+            L += ["- impulse of the block's reaction (held directions): "
+                  + ", ".join(f"{k} {val:.4g}" for k, val in c["reaction_max"].items())]
+        L += ["", "### Modes identified per sensor", ""]
+        rows = []
+        for name, se in s["sensors"].items():
+            matched = sorted({x for x in se["matched_modes"] if x is not None})
+            rows.append((name, "(" + ", ".join(f"{x:.3f}" for x in se["position"]) + ")",
+                         _list(se["peaks_hz"], ".4g", 15), _list(matched, limit=25) or "none",
+                         _list(se["missed_modes"], limit=20) or "none",
+                         _f(se["precision"], ".2f"), _f(se["recall"], ".2f")))
+        L += _table(rows, ["sensor", "position (m)", "peaks (Hz)", "modes matched",
+                           "predicted but missed", "precision", "recall"])
+        L += ["", "Precision: share of the detected peaks explained by a predicted line; "
+              "recall: share of the predicted lines (the exact line spectrum of the modal "
+              "solution, lines above the detection threshold) found among the peaks.", ""]
+        notes = [(n, x) for n, se in s["sensors"].items() for x in se["notes"]]
+        if notes:
+            L += ["Notes:", ""] + [f"- {n}: {x}" for n, x in notes[:40]]
+            if len(notes) > 40:
+                L += [f"- ... {len(notes) - 40} more notes in summary.json"]
+            L += [""]
+        figs = [f for f in summary.get("figures", []) if f.startswith(v + "_")]
+        if figs:
+            L += ["### Figures", ""] + [f"![{f}](figures/{f})" for f in figs] + [""]
+        L += [f"### Frequency table ({v}; first 100 elastic modes and the rigid ones)", ""]
+        if tables is not None and v in tables:
+            L += _freq_table(s, tables[v])
+        else:
+            L += _table([(i + 1, f"{f:.6g}") for i, f in enumerate(s["freq_hz"][:100])],
+                        ["mode", "freq (Hz)"])
+        L += ["", "Effective mass: fraction of the total mass (the modal mass participation "
+              "along x, y, z). For the free body the elastic modes are M-orthogonal to all "
+              "rigid motions, so their effective masses are zero (rounding only).", ""]
+        L += ["### Timings (s)", "", "```",
+              "  ".join(f"{k} {val:.2f}" for k, val in s["timings_s"].items())
+              + f"  (basis from cache: {s['basis_cache_hit']})", "```", ""]
+    if not summary.get("figures"):
+        L += ["## Figures", "", "No figures: " + str(summary.get("figures_note")), ""]
+    L += ["## Files", "",
+          "- `summary.json`: every number above (keys documented in `modalsuper/demo.py`)",
+          "- `results.h5`: `/<variant>/time`, `/<variant>/velocity/<sensor>` (3, n_t) m/s, "
+          "`/<variant>/velocity_elastic/<sensor>` (rigid part removed), "
+          "`/<variant>/spectrum/freq` and `/<variant>/spectrum/<sensor>`, "
+          "`/<variant>/freq_hz`; variants `constrained` and `free`",
+          "- `body.vtu`, `body_free.vtu`: the meshes with every mode shape (ParaView: Warp By "
+          "Vector)", ""]
+    return "\n".join(L)
+
+
+def _inline(text):
+    text = html.escape(text, quote=False)
+    text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
+    text = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", text)
+    text = re.sub(r"\*([^*]+)\*", r"<em>\1</em>", text)
+    return text
+
+
+def markdown_to_html(md, title="modalsuper report") -> str:
+    """A minimal Markdown to HTML conversion (the subset `demo_markdown` writes).
+
+    Examples
+    --------
+    >>> from modalsuper.report import markdown_to_html
+    >>> "<h1>A</h1>" in markdown_to_html("# A\\n\\n| x | y |\\n|---|---|\\n| 1 | 2 |")
+    True
+    """
+    out, lines, i = [], md.split("\n"), 0
+    while i < len(lines):
+        line = lines[i]
+        if line.startswith("```"):
+            j = i + 1
+            while j < len(lines) and not lines[j].startswith("```"):
+                j += 1
+            out.append("<pre>" + html.escape("\n".join(lines[i + 1:j])) + "</pre>")
+            i = j + 1
+            continue
+        m = re.match(r"(#{1,6}) (.*)", line)
+        if m:
+            k = len(m.group(1))
+            out.append(f"<h{k}>{_inline(m.group(2))}</h{k}>")
+        elif line.startswith("|"):
+            rows = []
+            while i < len(lines) and lines[i].startswith("|"):
+                rows.append([c.strip() for c in lines[i].strip().strip("|").split("|")])
+                i += 1
+            body = [r for r in rows[1:] if not all(set(c) <= set("-:") for c in r)]
+            out.append("<table><thead><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in rows[0])
+                       + "</tr></thead><tbody>" + "".join(
+                           "<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>"
+                           for r in body) + "</tbody></table>")
+            continue
+        elif line.startswith("- "):
+            items = []
+            while i < len(lines) and lines[i].startswith("- "):
+                items.append(lines[i][2:])
+                i += 1
+            out.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in items) + "</ul>")
+            continue
+        elif (m := re.match(r"!\[([^\]]*)\]\(([^)]+)\)", line)):
+            out.append(f'<p><img alt="{html.escape(m.group(1))}" src="{html.escape(m.group(2))}"'
+                       ' style="max-width:100%"></p>')
+        elif line.strip():
+            para = [line]
+            while (i + 1 < len(lines) and lines[i + 1].strip()
+                   and not re.match(r"(#|\||- |```|!\[)", lines[i + 1])):
+                i += 1
+                para.append(lines[i])
+            out.append("<p>" + _inline(" ".join(para)) + "</p>")
+        i += 1
+    style = ("body{font-family:sans-serif;max-width:70em;margin:auto;padding:1em}"
+             "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #ccc;"
+             "padding:2px 6px}pre{background:#f4f4f4;padding:.5em;overflow-x:auto}")
+    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
+            f"</title><style>{style}</style></head><body>\n" + "\n".join(out)
+            + "\n</body></html>\n")
+
+
+def write_report(summary, tables, out_dir) -> tuple:
+    """Write ``report.md`` and ``report.html`` (same content) to `out_dir`.
+
+    Returns
+    -------
+    (Path, Path)
+    """
+    out = Path(out_dir)
+    md = demo_markdown(summary, tables)
+    p_md, p_html = out / "report.md", out / "report.html"
+    p_md.write_text(md)
+    p_html.write_text(markdown_to_html(md, "modalsuper demo: the horse hits a wall"))
+    return p_md, p_html
+
