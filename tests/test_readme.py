@@ -15,7 +15,7 @@ def _python_blocks():
 def test_readme_has_the_two_setup_commands():
     text = README.read_text()
     bash = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
-    assert any('pip install -e ".[all]"' in b and "modalsuper " in b for b in bash)
+    assert any('pip install -e ".[all]"' in b and "modalsuper demo" in b for b in bash)
     assert any(b.strip() == "python -m pytest" for b in bash)
 
 
