@@ -57,3 +57,14 @@ def test_modes_errors(tmp_path, mesh_file):
 def test_python_dash_m_and_version():
     r = subprocess.run([sys.executable, "-m", "modalsuper", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("modalsuper ")
+
+
+def test_progress_only_on_a_terminal_or_when_asked(mesh_file, capsys):
+    args = ["modes", str(mesh_file), "--n-modes", "3", "--no-cache"]
+    assert main(args) == 0  # pytest's stderr is not a terminal: no progress lines
+    assert "factorising" not in capsys.readouterr().err and "dense" not in capsys.readouterr().err
+    assert main(args + ["--progress"]) == 0
+    err = capsys.readouterr().err
+    assert "body:" in err and "s]" in err
+    assert main(args + ["--progress", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
+
+from ._progress import add_progress_options, progress_printer
 
 
 def add_parser(sub):
@@ -21,7 +22,7 @@ def add_parser(sub):
                    help="30 modes and a record of at most 120 s (default: 100 modes, 600 s)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_progress_options(p)
     p.set_defaults(func=run)
     return p
 
@@ -40,7 +41,7 @@ def _print_table(name, s, table):
 def run(args) -> int:
     from ..demo import DEFAULT, QUICK, VARIANTS, run_demo, write_demo
 
-    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    say = progress_printer(args)
     config = QUICK if args.quick else DEFAULT
     t0 = time.perf_counter()
     runs = run_demo(config, cache=not args.no_cache, progress=say)

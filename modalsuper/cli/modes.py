@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 SHAPES = ("horse", "camel", "sphere", "bar")
+
+from ._progress import add_progress_options, progress_printer
 
 
 def add_parser(sub):
@@ -35,7 +36,7 @@ def add_parser(sub):
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write a JSON summary")
     p.add_argument("--vtu", type=Path, default=None, metavar="OUT", help="write the mode shapes (VTU)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_progress_options(p)
     p.set_defaults(func=run)
     return p
 
@@ -88,7 +89,7 @@ def run(args) -> int:
     from ..export import write_modes_vtu
     from ..fem import FEModel, Material
 
-    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    say = progress_printer(args)
     timings = {}
     t0 = time.perf_counter()
     material = Material(args.E, args.nu, args.rho)

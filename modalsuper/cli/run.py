@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ._progress import add_progress_options, progress_printer
+
 
 def add_parser(sub):
     p = sub.add_parser("run", help="run a scene file (TOML) and write its results",
@@ -15,7 +17,7 @@ def add_parser(sub):
                    help="a scene file (TOML) or a built-in scene: horse-wall, horse-wall-free, bar-tap")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_progress_options(p)
     p.set_defaults(func=run)
     return p
 
@@ -24,7 +26,7 @@ def run(args) -> int:
     from ..run import run_scene, write_results
     from ..scene import Scene, SceneError, resolve_scene
 
-    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    say = progress_printer(args)
     try:
         scene = Scene.from_toml(resolve_scene(args.scene))
     except (SceneError, FileNotFoundError) as exc:
