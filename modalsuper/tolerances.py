@@ -5,10 +5,12 @@
 NULL_SPACE_RTOL = 1e-9
 
 #: An elastic eigenvalue below ZERO_EIG_RTOL * max(diag K / diag M) counts as
-#: a zero-energy motion (a mechanism or a second piece). Rigid modes of a
-#: healthy mesh come out near 1e-14 of that scale; the lowest elastic mode of
-#: the coarse horse near 1e-6.
-ZERO_EIG_RTOL = 1e-10
+#: a zero-energy motion (a mechanism or a second piece). Exact zero modes come
+#: out near 1e-16 of that scale (rounding); the lowest elastic mode of the
+#: coarse horse near 1e-6, and a body of two blocks joined by a region 1e8
+#: times softer has genuine modes at 7.7e-11 (tests/test_stress.py), which a
+#: threshold of 1e-10 wrongly called mechanisms.
+ZERO_EIG_RTOL = 1e-12
 
 #: The Lanczos shift is sigma = -SHIFT_FRACTION * (an upper bound of the
 #: lowest elastic eigenvalue): K - sigma M is positive definite and the
