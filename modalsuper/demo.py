@@ -325,6 +325,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     tm = {}
     t0 = time.perf_counter()
     insert = DEFAULT_INSERT_BOX if variant == "constrained" else None
+    say(f"meshing the horse (h = {config.h}, P{config.order}; cached after the first run)")
     body = horse(h=config.h, order=config.order, insert=insert)
     tm["body"] = time.perf_counter() - t0
     say(f"[{variant}] body: {body!r}")

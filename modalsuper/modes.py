@@ -212,8 +212,13 @@ class ModalBasis:
         timings["factorize"] = time.perf_counter() - t0
         Mq0 = M @ q0
 
+        n_solves = [0]
+
         def op(x):
             y = solver.solve(x)
+            n_solves[0] += 1
+            if n_solves[0] % tol.PROGRESS_EVERY_SOLVES == 0:
+                say(f"Lanczos: {n_solves[0]} solves")
             return y - q0 @ (Mq0.T @ y)
 
         OPinv = spla.LinearOperator(K.shape, matvec=op, dtype=np.float64)

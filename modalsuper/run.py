@@ -157,6 +157,8 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     say = progress or (lambda m: None)
     timings = {}
     t0 = time.perf_counter()
+    say(f"building the body ({scene.body.get('shape') or scene.body.get('mesh')}; meshing "
+        "takes seconds unless cached)")
     body = _build_body(scene.body)
     timings["body"] = time.perf_counter() - t0
     say(f"body: {body!r}")

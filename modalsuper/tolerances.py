@@ -55,3 +55,6 @@ BALANCE_WORK_RTOL = 1e-12
 
 #: Largest difference of the modal and nodal routes, each quantity over its scale.
 BALANCE_ROUTE_RTOL = 1e-12
+
+#: The eigen-solver reports progress every this many shift-invert solves.
+PROGRESS_EVERY_SOLVES = 100

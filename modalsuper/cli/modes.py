@@ -93,6 +93,7 @@ def run(args) -> int:
     timings = {}
     t0 = time.perf_counter()
     material = Material(args.E, args.nu, args.rho)
+    say(f"building the body {args.target!r} (meshing takes seconds unless cached)")
     body = _body(args)
     timings["mesh"] = time.perf_counter() - t0
     say(f"body: {body!r}")
