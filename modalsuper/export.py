@@ -28,9 +28,9 @@ def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
 
     Notes
     -----
-    Elastic modes are named ``mode_001`` ... (numbered from 1), with the
-    frequency in Hz in the field data ``freq_hz`` (one value per elastic
-    mode, in the same order). In ParaView, "Warp By Vector" on a mode and an
+    Elastic modes are named ``mode_001_0.70752Hz`` ... (number from 1, then
+    the frequency in Hz to 6 digits: VTU keeps no field data through meshio,
+    so the name carries it). In ParaView, "Warp By Vector" on a mode and an
     animation of the scale factor shows it moving.
     """
     import meshio
@@ -44,14 +44,13 @@ def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
             f"the basis has {basis.phi.shape[0]} DOFs but the body has 3 * {n} = {3 * n}"
         )
     data = {}
-    for k, num in enumerate(basis.mode_numbers):
-        data[f"mode_{int(num):03d}"] = basis.phi[:, k].reshape(n, 3)
+    for k, (num, f) in enumerate(zip(basis.mode_numbers, basis.freq)):
+        data[f"mode_{int(num):03d}_{f:.6g}Hz"] = basis.phi[:, k].reshape(n, 3)
     if rigid:
         for k, label in enumerate(basis.rigid_labels):
             data[f"rigid_{label}"] = basis.phi0[:, k].reshape(n, 3)
     ctype = "tetra" if body.order == 1 else "tetra10"
-    mesh = meshio.Mesh(np.asarray(body.points), [(ctype, np.asarray(body.cells))], point_data=data,
-                       field_data={"freq_hz": np.asarray(basis.freq, dtype=np.float64)})
+    mesh = meshio.Mesh(np.asarray(body.points), [(ctype, np.asarray(body.cells))], point_data=data)
     path.parent.mkdir(parents=True, exist_ok=True)
     meshio.write(path, mesh)
     return path

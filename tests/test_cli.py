@@ -32,7 +32,11 @@ def test_modes_on_a_mesh_file_prints_table_and_writes_json_and_vtu(tmp_path, mes
     assert set(summary["effective_mass"]) == {"x", "y", "z", "rx", "ry", "rz"}
     assert isinstance(summary["solver"], str) and summary["timings_s"]["modes"] > 0
     vtu = meshio.read(out_vtu)
-    assert "mode_001" in vtu.point_data and vtu.point_data["mode_008"].shape == (vtu.points.shape[0], 3)
+    names = sorted(k for k in vtu.point_data if k.startswith("mode_"))
+    assert len(names) == 8 and names[0].startswith("mode_001_") and names[0].endswith("Hz")
+    f1 = float(names[0][len("mode_001_"):-2])
+    assert f1 == pytest.approx(summary["freq_hz"][0], rel=1e-5)
+    assert vtu.point_data[names[7]].shape == (vtu.points.shape[0], 3)
 
 
 def test_modes_with_insert_box_on_a_mesh_file(tmp_path, mesh_file):
