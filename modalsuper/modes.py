@@ -20,6 +20,7 @@ import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
 from . import tolerances as tol
+from .eigensolver import block_lanczos
 from .linalg import factorize_spd
 
 __all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass"]
@@ -135,7 +136,7 @@ class ModalBasis:
     # -- construction ---------------------------------------------------------
     @classmethod
     def compute(cls, model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
-                progress=None):
+                progress=None, method="auto"):
         """Solve the free-free eigenproblem of `model`.
 
         Parameters
@@ -153,6 +154,11 @@ class ModalBasis:
         progress : callable, optional
             Called with a short message at each stage (factorisation,
             iterations).
+        method : {"auto", "arpack", "block"}, optional
+            Eigen-solver: ARPACK (one solve per Lanczos step), or the block
+            Lanczos of `modalsuper.eigensolver` (one pass through the factor
+            per block; ARPACK takes over if it does not converge). ``"auto"``:
+            block from `tolerances.BLOCK_LANCZOS_MIN_DOFS` unknowns on.
 
         Returns
         -------
@@ -160,6 +166,8 @@ class ModalBasis:
         """
         if (n_modes is None) == (f_max is None):
             raise ValueError("give exactly one of n_modes and f_max")
+        if method not in ("auto", "arpack", "block"):
+            raise ValueError(f'method must be "auto", "arpack" or "block", got {method!r}')
         n_free = model.n_q
         phi0, labels = rigid_basis(model)
         n_rigid = phi0.shape[1]
@@ -213,6 +221,7 @@ class ModalBasis:
         Mq0 = M @ q0
 
         n_solves = [0]
+        info_extra = {}
 
         def op(x):
             y = solver.solve(x)
@@ -226,7 +235,19 @@ class ModalBasis:
         v0 = rng.standard_normal(K.shape[0])
         v0 -= q0 @ (Mq0.T @ v0)
 
+        use_block = method == "block" or (method == "auto" and n_free >= tol.BLOCK_LANCZOS_MIN_DOFS)
+
         def solve(k):
+            if use_block:
+                say(f"block Lanczos for {k} modes (blocks of {tol.BLOCK_LANCZOS_SIZE})")
+                try:
+                    vals, vecs, stats = block_lanczos(
+                        solver.solve, M, k, sigma=sigma, deflate=q0, block=tol.BLOCK_LANCZOS_SIZE,
+                        tol=tol.BLOCK_LANCZOS_RTOL, progress=say)
+                    info_extra["block_lanczos"] = stats
+                    return vals, vecs
+                except RuntimeError as exc:  # did not converge in its dimension: ARPACK can
+                    log.warning("%s; falling back to ARPACK", exc)
             say(f"Lanczos for {k} modes")
             ncv = min(max(2 * k + 1, k + 40), K.shape[0] - n_rigid)
             vals, vecs = spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=OPinv,
@@ -253,9 +274,11 @@ class ModalBasis:
                 )
             vals, vecs = vals[keep], vecs[:, keep]
         timings["lanczos"] = time.perf_counter() - t0
-        solver_name = f"shift-invert Lanczos (ARPACK) + {solver.backend}"
+        kind = "block Lanczos" if "block_lanczos" in info_extra else "Lanczos (ARPACK)"
+        solver_name = f"shift-invert {kind} + {solver.backend}"
         return cls._finish(model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings,
-                           {"solver": solver_name, "sigma": float(sigma), "tol_eig": float(tol_eig)})
+                           {"solver": solver_name, "sigma": float(sigma), "tol_eig": float(tol_eig),
+                            **info_extra})
 
     @classmethod
     def _compute_dense(cls, model, K, M, q0, phi0, labels, n_modes, f_max, lam_scale, timings):

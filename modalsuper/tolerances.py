@@ -58,3 +58,15 @@ BALANCE_ROUTE_RTOL = 1e-12
 
 #: The eigen-solver reports progress every this many shift-invert solves.
 PROGRESS_EVERY_SOLVES = 100
+
+#: ModalBasis.compute(method="auto") uses the block Lanczos of
+#: modalsuper.eigensolver from this many unknowns on (ARPACK below): on the
+#: 92k-DOF horse it took 29 s against ARPACK's 56 s for 100 modes, the
+#: factorisation aside; at 35k DOFs ARPACK is as fast.
+BLOCK_LANCZOS_MIN_DOFS = 60_000
+
+#: Block size of that solver (16 columns cost about 6 single solves).
+BLOCK_LANCZOS_SIZE = 16
+
+#: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.
+BLOCK_LANCZOS_RTOL = 1e-12

@@ -142,3 +142,29 @@ def test_bad_input(bar_model):
         ModalBasis.compute(bar_model, n_modes=2.5)
     with pytest.raises(ValueError, match="f_max=0.001 Hz holds no elastic mode"):
         ModalBasis.compute(bar_model, f_max=1e-3)
+
+
+def test_block_lanczos_agrees_with_arpack_and_dense(bar_model, dense):
+    w2, _ = dense
+    b = ModalBasis.compute(bar_model, n_modes=25, method="block")
+    a = ModalBasis.compute(bar_model, n_modes=25, method="arpack")
+    assert "block Lanczos" in b.info["solver"] and "ARPACK" in a.info["solver"]
+    np.testing.assert_allclose(b.omega**2, w2[6:31], rtol=1e-10)
+    np.testing.assert_allclose(b.omega, a.omega, rtol=1e-11)
+    M, K = bar_model.M, bar_model.K
+    np.testing.assert_allclose(b.phi.T @ (M @ b.phi), np.eye(25), atol=1e-10)
+    np.testing.assert_allclose(b.phi0.T @ (M @ b.phi), 0.0, atol=1e-12)
+    np.testing.assert_allclose(b.phi.T @ (K @ b.phi), np.diag(b.omega**2), atol=1e-10 * b.omega[-1] ** 2)
+    with pytest.raises(ValueError, match='method must be "auto", "arpack" or "block"'):
+        ModalBasis.compute(bar_model, n_modes=3, method="lobpcg")
+
+
+def test_block_lanczos_on_the_constrained_model():
+    body = box_mesh(1.2, 0.4, 0.4, n=(6, 2, 2), order=2)
+    c = body.points[body.vertex_cells].mean(axis=1)
+    body = body.with_regions(insert=np.flatnonzero(np.abs(c[:, 0] - 0.6) < 0.2))
+    model = FEModel.from_body(body, RUBBER, constraints=RigidInsert("insert", free=("x",)))
+    b = ModalBasis.compute(model, n_modes=12, method="block")
+    a = ModalBasis.compute(model, n_modes=12, method="arpack")
+    assert b.n_rigid == 1
+    np.testing.assert_allclose(b.omega, a.omega, rtol=1e-10)
