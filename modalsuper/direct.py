@@ -121,7 +121,7 @@ from .shape_functions import dshape, shape
 
 __all__ = ["integrate", "DirectResult", "StabilityError", "METHODS", "QUANTITIES",
            "method_parameters", "lumped_mass", "estimate_omega_max", "semi_discrete_basis",
-           "CD_SAFETY", "POWER_ITERATIONS"]
+           "CD_SAFETY", "POWER_ITERATIONS", "terminal_progress"]
 
 log = logging.getLogger(__name__)
 
@@ -497,6 +497,29 @@ def _save_indices(save_steps, n_steps):
 
 
 # -- the integrator ---------------------------------------------------------------------
+def terminal_progress(stream=None):
+    """A ``progress(step, n_steps)`` that draws a one-line counter on a terminal.
+
+    Silent when `stream` (default ``sys.stderr``) is not a terminal, so that
+    logs and non-interactive runs stay clean.
+    """
+    import sys
+    import time
+
+    stream = sys.stderr if stream is None else stream
+    if not stream.isatty():
+        return lambda step, n_steps: None
+    t0 = time.perf_counter()
+
+    def show(step, n_steps):
+        end = "\n" if step == n_steps else ""
+        stream.write(f"\r  direct integration: step {step}/{n_steps} "
+                     f"({100 * step / n_steps:5.1f} %, {time.perf_counter() - t0:6.1f} s){end}")
+        stream.flush()
+
+    return show
+
+
 def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=None, v0=None,
               C=None, quantity="velocity", output_every=1, save_steps=None, mass=None,
               exact_history=False, max_error=None, check_stability=True, safety=CD_SAFETY,
@@ -549,8 +572,9 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
         Iterations of the omega_max estimate.
     backend : str, optional
         `factorize_spd` backend.
-    progress : callable, optional
-        ``progress(step, n_steps)`` every `progress_every` steps (default
+    progress : callable or True, optional
+        ``progress(step, n_steps)`` every `progress_every` steps; True draws
+        a counter on a terminal (`terminal_progress`; silent otherwise) (default
         about 1 % of the run) and after the last step.
     progress_every : int, optional
 
@@ -597,8 +621,10 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
     if not 0.0 < safety <= 1.0:
         raise ValueError(f"safety must be in (0, 1], got {safety!r}")
     power_iterations = _positive_int("power_iterations", power_iterations)
+    if progress is True:
+        progress = terminal_progress()
     if progress is not None and not callable(progress):
-        raise TypeError(f"progress must be callable(step, n_steps), got {progress!r}")
+        raise TypeError(f"progress must be callable(step, n_steps) or True, got {progress!r}")
     if progress_every is None:
         progress_every = max(1, n_steps // 100)
     progress_every = _positive_int("progress_every", progress_every)

@@ -518,3 +518,21 @@ def test_docstring_examples_run_and_document_every_parameter():
         for name in inspect.signature(fun).parameters:
             assert f"\n{name} :" in section or f"\n{name}," in section or f", {name}" in \
                 section, (fun.__name__, name)
+
+
+def test_terminal_progress_draws_only_on_a_terminal():
+    import io
+
+    from modalsuper.direct import terminal_progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        show = terminal_progress(stream)
+        show(5, 10)
+        show(10, 10)
+    assert "step 10/10" in tty.getvalue() and tty.getvalue().endswith("\n")
+    assert pipe.getvalue() == ""
