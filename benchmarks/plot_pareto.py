@@ -34,16 +34,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--csv", default=os.path.join(here, "bench_direct.csv"))
     ap.add_argument("--out", default=os.path.join(here, "pareto_bar.png"))
+    ap.add_argument("--title", default="P2 bar")
     args = ap.parse_args(argv)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    rows = [r for r in csv.DictReader(open(args.csv)) if r["error"] and float(r["error"]) > 0]
+    rows = [r for r in csv.DictReader(open(args.csv)) if r["error"] and float(r["error"]) > 0
+            and r["method"] != "reference"]
     series = {}
     for r in rows:
         m = r["method"]
         if m == "closed form":
-            series.setdefault("closed form (total)", []).append((float(r["total_s"]), float(r["error"])))
+            if r["total_s"] not in ("", "nan"):
+                series.setdefault("closed form (total)", []).append((float(r["total_s"]), float(r["error"])))
             series.setdefault("closed form (response only)", []).append((float(r["run_s"]), float(r["error"])))
         else:
             series.setdefault(m.split(" (")[0], []).append((float(r["total_s"]), float(r["error"])))
@@ -55,7 +58,7 @@ def main(argv=None) -> int:
         ax.loglog([p[0] for p in front], [p[1] for p in front], "o-", label=name, ms=4)
     ax.set_xlabel("run time (s)")
     ax.set_ylabel("relative L2 error of sensor velocities")
-    ax.set_title(f"P2 bar, {rows[0]['n_dofs']} DOFs: run time against error")
+    ax.set_title(f"{args.title}, {rows[0]['n_dofs']} DOFs: run time against error")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
