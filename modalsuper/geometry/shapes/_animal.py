@@ -87,11 +87,17 @@ def wall_patch(body: Body, depth: float) -> np.ndarray:
     return nodes[x <= body.points[:, 0].min() + depth]
 
 
-def _mesh_options(h: float, order: int) -> dict:
+def mesh_options(h: float, order: int, *, min_ratio: float = MIN_SIZE_RATIO,
+                 curvature: int = CURVATURE_ELEMENTS) -> dict:
+    """gmsh options shared by every built-in shape: size field bounds, algorithms, order.
+
+    `curvature` elements per 2 pi of surface curvature (0: off), sizes between
+    ``min_ratio * h`` and `h`.
+    """
     return {
         "Mesh.MeshSizeMax": h,
-        "Mesh.MeshSizeMin": MIN_SIZE_RATIO * h,
-        "Mesh.MeshSizeFromCurvature": CURVATURE_ELEMENTS,
+        "Mesh.MeshSizeMin": min_ratio * h,
+        "Mesh.MeshSizeFromCurvature": curvature,
         "Mesh.MeshSizeFromPoints": 0,
         "Mesh.MeshSizeExtendFromBoundary": 1,
         "Mesh.Algorithm": 6,
@@ -151,7 +157,7 @@ def mesh_parts(parts, *, h: float, order: int, insert=None, name: str = "animal"
         gmsh.model.addPhysicalGroup(3, body_tags, name="body")
         if insert_tags:
             gmsh.model.addPhysicalGroup(3, insert_tags, name="insert")
-        _gmsh.set_options(gmsh, _mesh_options(h, order))
+        _gmsh.set_options(gmsh, mesh_options(h, order))
         try:
             gmsh.model.mesh.generate(3)
         except Exception as exc:

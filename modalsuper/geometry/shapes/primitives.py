@@ -12,7 +12,7 @@ import numpy as np
 from .. import _gmsh
 from ..body import Body
 from ..validate import boundary_nodes, check_body
-from ._animal import check_number, check_order
+from ._animal import check_number, check_order, mesh_options
 from ._cache import cached_body
 
 __all__ = ["sphere", "bar", "SPHERE_PATCH_DEPTH"]
@@ -21,28 +21,12 @@ __all__ = ["sphere", "bar", "SPHERE_PATCH_DEPTH"]
 SPHERE_PATCH_DEPTH = 0.1
 
 
-def _uniform_options(h, order):
-    return {
-        "Mesh.MeshSizeMax": h,
-        "Mesh.MeshSizeMin": 0.5 * h,
-        "Mesh.MeshSizeFromCurvature": 0,
-        "Mesh.MeshSizeFromPoints": 0,
-        "Mesh.MeshSizeExtendFromBoundary": 1,
-        "Mesh.Algorithm": 6,
-        "Mesh.Algorithm3D": 1,
-        "Mesh.Optimize": 1,
-        "Mesh.ElementOrder": order,
-        "Mesh.SecondOrderLinear": 0,
-        "Mesh.HighOrderOptimize": 0,  # see _gmsh.straighten_bad_p2
-    }
-
-
 def _mesh_solid(add, h, order, name):
     with _gmsh.session(name) as gmsh:
         tag = add(gmsh.model.occ)
         gmsh.model.occ.synchronize()
         gmsh.model.addPhysicalGroup(3, [tag], name="body")
-        _gmsh.set_options(gmsh, _uniform_options(h, order))
+        _gmsh.set_options(gmsh, mesh_options(h, order, min_ratio=0.5, curvature=0))
         gmsh.model.mesh.generate(3)
         return _gmsh.model_to_body(gmsh)
 
