@@ -2,25 +2,24 @@
 
 `factorize_spd(A)` factors ``A`` once and returns an object whose ``solve(b)``
 is reused for many right-hand sides (shift-invert Lanczos, implicit time
-stepping). Backends, in the order tried by default (`PREFERENCE`; from
-`PARDISO_MIN_DOFS` unknowns on, PARDISO first):
+stepping). Backends, in the order tried by default (`PREFERENCE`):
 
+``"pardiso(mkl)"``
+    Intel MKL PARDISO through its C interface (``pypardiso`` installs and
+    locates MKL; the extra ``fast`` on x86-64): supernodal LL' with METIS
+    ordering, no iterative refinement. The fastest here at every size
+    measured, to factorise and to solve (1.9k to 92k unknowns, see
+    ``benchmarks/RESULTS_foundation.md`` section 5).
 ``"cholmod(cholespy)"``
     The CHOLMOD bundled in the ``cholespy`` wheel (the extra ``fast``; BSD-3
-    wrapper): simplicial LL' with nested-dissection (METIS) ordering. Slower
-    to factorise than cvxopt, faster to solve (less fill), many right-hand
-    sides per call.
+    wrapper): simplicial LL' with nested-dissection (METIS) ordering.
 ``"cholmod(cvxopt)"``
     CHOLMOD through ``cvxopt.cholmod`` (GPL-3 package; used when installed,
-    never required): supernodal LL' with AMD ordering and OpenBLAS, 2.5-3x
-    faster to factorise than cholespy, 1.4-4x slower to solve.
+    never required): supernodal LL' with AMD ordering and OpenBLAS.
 ``"superlu"``
     scipy's SuperLU (`scipy.sparse.linalg.splu`) in symmetric mode: minimum
     degree on ``A^T + A``, diagonal pivots only; positive definiteness is
     checked on the pivots. Always available.
-
-See ``benchmarks/RESULTS_foundation.md`` for the measurements behind the
-order.
 """
 
 from __future__ import annotations
@@ -35,14 +34,7 @@ __all__ = ["factorize_spd", "available_backends", "SPDFactor", "NotPositiveDefin
            "PREFERENCE", "BACKEND_NAMES"]
 
 #: Backend keys in the order `factorize_spd` tries them.
-PREFERENCE = ("cholespy", "pardiso", "cvxopt", "superlu")
-
-#: From this size on, ``backend=None`` prefers PARDISO: its supernodal
-#: factorisation is 20-30 times faster than cholespy's simplicial one there,
-#: which outweighs cholespy's faster single-vector solves (measured on the P2
-#: horse: at 35k DOFs cholespy factors in 2.4 s and solves in 17 ms, PARDISO
-#: 1.1 s and 29 ms; at 92k DOFs cholespy factors in 63 s, PARDISO in 3.4 s).
-PARDISO_MIN_DOFS = 60_000
+PREFERENCE = ("pardiso", "cholespy", "cvxopt", "superlu")
 
 #: The ``.backend`` string reported by each backend key.
 BACKEND_NAMES = {"pardiso": "pardiso(mkl)", "cholespy": "cholmod(cholespy)", "cvxopt": "cholmod(cvxopt)",
@@ -62,7 +54,7 @@ def available_backends() -> tuple:
     out = [k for k in PREFERENCE[:-1] if importlib.util.find_spec(mods[k]) is not None]
     if "pardiso" in out:  # the wheel can be installed where MKL cannot load
         try:
-            import pypardiso  # noqa: F401
+            importlib.import_module("pypardiso")
         except (ImportError, OSError):
             out.remove("pardiso")
     return tuple(out) + ("superlu",)
@@ -79,10 +71,17 @@ class SPDFactor:
         Order of the matrix.
     """
 
-    def __init__(self, n, backend, solve_2d):
+    def __init__(self, n, backend, solve_2d, details=None):
         self.n = int(n)
         self.backend = backend
         self._solve_2d = solve_2d
+        self._details = details
+
+    @property
+    def details(self) -> dict:
+        """Backend facts: for PARDISO ``nnz_factor`` and the ``refinement_steps``
+        of the last solve (always 0 here); empty for the other backends."""
+        return {} if self._details is None else self._details()
 
     def solve(self, b) -> np.ndarray:
         """Solve ``A x = b``.
@@ -102,30 +101,127 @@ class SPDFactor:
             raise ValueError(f"b must have shape ({self.n},) or ({self.n}, k), got {b.shape}")
         if b.ndim == 2 and b.shape[1] == 0:
             return np.empty_like(b)
-        x = self._solve_2d(np.array(b.reshape(self.n, -1), order="C"))  # writable copy: cholespy rejects read-only input
+        x = self._solve_2d(b.reshape(self.n, -1))  # each backend copies into the layout it needs
         return x.reshape(b.shape)
 
     def __repr__(self) -> str:
         return f"SPDFactor(n={self.n}, backend={self.backend!r})"
 
 
+#: PARDISO error codes that mean the matrix is not positive definite.
+_PARDISO_NOT_SPD = {-4: "zero or negative pivot", -7: "singular diagonal"}
+_MKL = []
+
+
+def _mkl_pardiso():
+    """The ``pardiso`` and ``pardisoinit`` entry points of MKL's runtime library.
+
+    pypardiso finds the library (``mkl_rt``, installed with it); its own
+    wrapper is not used: it passes an ``iparm`` whose first entry is 0, which
+    tells PARDISO to ignore every other setting and use its defaults, and
+    those include two steps of iterative refinement per solve, each a
+    residual and another pass through the factor (a solve three times too
+    slow). It also converts the index arrays and searches the disk for the
+    library on every call.
+    """
+    if not _MKL:
+        import ctypes
+
+        import pypardiso
+
+        lib = pypardiso.ps.libmkl
+        p_i32, p_i64 = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_int64)
+        f = lib.pardiso
+        f.argtypes = [p_i64, p_i32, p_i32, p_i32, p_i32, p_i32, ctypes.c_void_p, p_i32, p_i32,
+                      p_i32, p_i32, p_i32, p_i32, ctypes.c_void_p, ctypes.c_void_p, p_i32]
+        f.restype = None
+        g = lib.pardisoinit
+        g.argtypes = [p_i64, p_i32, p_i32]
+        g.restype = None
+        _MKL.extend([f, g, ctypes])
+    return _MKL
+
+
+class _Pardiso:
+    """One PARDISO Cholesky factor (mtype 2), released when garbage-collected.
+
+    Settings (0-based ``iparm`` index, PARDISO's 1-based number in brackets):
+    ``iparm[0] = 1`` (use the settings given), METIS nested dissection
+    ([2] = 2, PARDISO's default), no iterative refinement ([8] = 0: a
+    Cholesky solve is backward stable), zero-based indices ([35] = 1).
+    """
+
+    MTYPE = 2  # real symmetric positive definite
+
+    def __init__(self, A):
+        import weakref
+
+        pardiso, init, ctypes = _mkl_pardiso()
+        U = sp.triu(A, format="csr")
+        U.sort_indices()
+        if U.nnz >= 2 ** 31:
+            raise ValueError(f"the matrix has {U.nnz} stored entries, more than PARDISO's 32-bit indices allow")
+        self._data = np.ascontiguousarray(U.data, dtype=np.float64)
+        self._ia = np.ascontiguousarray(U.indptr, dtype=np.int32)
+        self._ja = np.ascontiguousarray(U.indices, dtype=np.int32)
+        self.n = U.shape[0]
+        self._pt = np.zeros(64, dtype=np.int64)
+        self.iparm = np.zeros(64, dtype=np.int32)
+        self._c = ctypes
+        init(self._ptr(self._pt, 64), ctypes.byref(ctypes.c_int32(self.MTYPE)), self._ptr(self.iparm, 32))
+        self.iparm[0] = 1
+        self.iparm[1] = 2
+        self.iparm[7] = 0
+        self.iparm[34] = 1
+        err = self._call(12, np.zeros((self.n, 1), order="F"))[1]
+        weakref.finalize(self, _pardiso_release, pardiso, self._pt, self.iparm, self.n, ctypes)
+        if err in _PARDISO_NOT_SPD:
+            raise NotPositiveDefiniteError(
+                f"A is not positive definite (pardiso: {_PARDISO_NOT_SPD[err]}, error {err})")
+        if err:
+            raise RuntimeError(f"PARDISO factorisation failed with error {err}")
+
+    def _ptr(self, a, bits):
+        c = self._c
+        return a.ctypes.data_as(c.POINTER(c.c_int64 if bits == 64 else c.c_int32))
+
+    def _call(self, phase, b):
+        pardiso, _, c = _mkl_pardiso()
+        x = np.empty_like(b, order="F")
+        err = c.c_int32(0)
+        i32 = c.c_int32
+        pardiso(self._ptr(self._pt, 64), c.byref(i32(1)), c.byref(i32(1)), c.byref(i32(self.MTYPE)),
+                c.byref(i32(phase)), c.byref(i32(self.n)), self._data.ctypes.data, self._ptr(self._ia, 32),
+                self._ptr(self._ja, 32), None, c.byref(i32(b.shape[1])), self._ptr(self.iparm, 32),
+                c.byref(i32(0)), b.ctypes.data, x.ctypes.data, c.byref(err))
+        return x, err.value
+
+    def solve(self, b):
+        x, err = self._call(33, np.asfortranarray(b))
+        if err:
+            raise RuntimeError(f"PARDISO solve failed with error {err}")
+        return x
+
+    @property
+    def details(self):
+        """``nnz_factor`` (entries of L) and ``refinement_steps`` of the last solve."""
+        return {"nnz_factor": int(self.iparm[17]), "refinement_steps": int(self.iparm[6])}
+
+
+def _pardiso_release(pardiso, pt, iparm, n, c):
+    """Free PARDISO's memory for one factor (phase -1)."""
+    i32 = c.c_int32
+    err = i32(0)
+    dummy = np.zeros(1)
+    pardiso(pt.ctypes.data_as(c.POINTER(c.c_int64)), c.byref(i32(1)), c.byref(i32(1)),
+            c.byref(i32(_Pardiso.MTYPE)), c.byref(i32(-1)), c.byref(i32(n)), dummy.ctypes.data, None,
+            None, None, c.byref(i32(1)), iparm.ctypes.data_as(c.POINTER(i32)), c.byref(i32(0)),
+            dummy.ctypes.data, dummy.ctypes.data, c.byref(err))
+
+
 def _pardiso(A):
-    import pypardiso
-
-    U = sp.triu(A, format="csr")
-    U.sort_indices()
-    solver = pypardiso.PyPardisoSolver(mtype=2)  # real symmetric positive definite
-    solver.set_iparm(8, 0)  # no iterative refinement steps: a Cholesky solve is backward stable
-    try:
-        solver.factorize(U)
-    except pypardiso.pardiso_wrapper.PyPardisoError as exc:
-        raise NotPositiveDefiniteError(f"A is not positive definite (pardiso: {exc})") from None
-    solver.set_phase(33)  # solve with the stored factor; skips pypardiso's matrix hashing
-
-    def solve(b):
-        return solver._call_pardiso(U, np.asfortranarray(b))
-
-    return solve
+    f = _Pardiso(A)
+    return f.solve, lambda: f.details
 
 
 def _cholespy(A):
@@ -140,6 +236,7 @@ def _cholespy(A):
         raise NotPositiveDefiniteError(f"A is not positive definite (cholespy: {exc})") from None
 
     def solve(b):
+        b = np.array(b, order="C")  # a writable C-ordered copy: cholespy rejects read-only input
         x = np.empty_like(b)
         solver.solve(b, x)
         return x
@@ -168,7 +265,7 @@ def _cvxopt(A):
 
 
 def _superlu(A):
-    lu = spla.splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+    lu = spla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                    options=dict(SymmetricMode=True))
     d = lu.U.diagonal()
     if not np.array_equal(lu.perm_r, lu.perm_c) or not np.all(d > 0):
@@ -177,7 +274,7 @@ def _superlu(A):
         )
 
     def solve(b):
-        return lu.solve(b)
+        return lu.solve(np.asarray(b))
 
     return solve
 
@@ -191,11 +288,11 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
     Parameters
     ----------
     A : scipy.sparse matrix or ndarray, shape (n, n)
-        Symmetric (to `SYMMETRY_RTOL`) positive definite, real. Only the
-        lower triangle is used by the CHOLMOD backends.
+        Symmetric (to `SYMMETRY_RTOL`) positive definite, real (CSR or CSC
+        are used as they are, other formats converted). Only the lower
+        triangle is used by the CHOLMOD backends, the upper by PARDISO.
     backend : {None, "pardiso", "cholespy", "cvxopt", "superlu"}, optional
-        None (default): PARDISO for ``n >= PARDISO_MIN_DOFS`` when installed,
-        else the first of `PREFERENCE` that is importable.
+        None (default): the first of `PREFERENCE` that is importable.
 
     Returns
     -------
@@ -218,23 +315,27 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
     ('superlu', [1.0, 2.0, 3.0, 4.0])
     """
     if backend is None:
-        avail = available_backends()
-        n = A.shape[0]
-        backend = "pardiso" if ("pardiso" in avail and n >= PARDISO_MIN_DOFS) else avail[0]
+        backend = available_backends()[0]
     if backend not in _BUILDERS:
         raise ValueError(f"backend must be None or one of {tuple(_BUILDERS)}, got {backend!r}")
     if backend not in available_backends():
         raise ImportError(f"backend {backend!r} is not installed (available: {available_backends()})")
-    A = sp.csc_matrix(A, dtype=np.float64) if not sp.issparse(A) else A.tocsc().astype(np.float64)
+    if not sp.issparse(A):
+        A = sp.csr_matrix(A, dtype=np.float64)
+    elif A.format not in ("csr", "csc"):
+        A = A.tocsr()
+    A = A.astype(np.float64, copy=False)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise ValueError(f"A must be a non-empty square matrix, got shape {A.shape}")
     if not np.all(np.isfinite(A.data)):
         raise ValueError("A has NaN or infinite entries")
-    scale = abs(A).max()
+    scale = np.abs(A.data).max(initial=0.0)
     asym = abs(A - A.T).max() if A.nnz else 0.0
     if asym > SYMMETRY_RTOL * scale:
         raise ValueError(
             f"A must be symmetric: max |A - A^T| = {asym:.3g} > {SYMMETRY_RTOL:g} * max |A| "
             f"= {SYMMETRY_RTOL * scale:.3g}"
         )
-    return SPDFactor(A.shape[0], BACKEND_NAMES[backend], _BUILDERS[backend](A))
+    built = _BUILDERS[backend](A)
+    solve, details = built if isinstance(built, tuple) else (built, None)
+    return SPDFactor(A.shape[0], BACKEND_NAMES[backend], solve, details)

@@ -67,16 +67,33 @@ def test_default_backend_and_validation(shifted):
         f.solve(np.ones(3))
 
 
-def test_default_prefers_pardiso_for_large_systems():
-    from modalsuper.linalg import PARDISO_MIN_DOFS
-
+def test_pardiso_honours_its_settings(shifted):
+    """Regression: pypardiso's own wrapper passes iparm[0] = 0, which makes PARDISO
+    ignore every setting and run two iterative-refinement steps per solve (each
+    another pass through the factor). Ours must run none."""
     if "pardiso" not in available_backends():
         pytest.skip("pypardiso is not installed")
-    n = PARDISO_MIN_DOFS
+    f = factorize_spd(shifted, backend="pardiso")
+    b = np.random.default_rng(3).normal(size=(shifted.shape[0], 3))
+    x = f.solve(b)
+    d = f.details
+    assert d["refinement_steps"] == 0
+    assert shifted.shape[0] <= d["nnz_factor"] <= shifted.shape[0] ** 2
+    # backward stable without refinement: residual at rounding level
+    r = shifted @ x - b
+    assert np.abs(r).max() <= 1e-13 * abs(shifted).max() * np.abs(x).max() * shifted.shape[0]
+
+
+def test_details_are_empty_for_other_backends(shifted):
+    assert factorize_spd(shifted, backend="superlu").details == {}
+
+
+def test_default_is_the_first_available_backend():
+    n = 500
     A = sp.diags([np.full(n - 1, -1.0), np.full(n, 4.0), np.full(n - 1, -1.0)], [-1, 0, 1])
     f = factorize_spd(A)
-    assert f.backend == BACKEND_NAMES["pardiso"]
+    assert f.backend == BACKEND_NAMES[available_backends()[0]]
     x = np.arange(n, dtype=float)
     np.testing.assert_allclose(f.solve(A @ x), x, rtol=1e-10, atol=1e-9)
-    small = factorize_spd(A.tocsc()[:100, :100])
-    assert small.backend == BACKEND_NAMES[available_backends()[0]]
+    # COO input is converted, CSR used as it is
+    np.testing.assert_allclose(factorize_spd(A.tocoo()).solve(A @ x), x, rtol=1e-10, atol=1e-9)
