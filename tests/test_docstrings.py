@@ -3,7 +3,6 @@
 import importlib
 import inspect
 import pkgutil
-import re
 
 import pytest
 
@@ -24,8 +23,6 @@ def _public(mod):
 
 @pytest.mark.parametrize("modname", MODULES)
 def test_public_names_are_documented(modname):
-    if modname.startswith("modalsuper.geometry.shapes") or modname == "modalsuper.plot":
-        pass  # imported lazily inside, but importing the module itself is cheap
     mod = importlib.import_module(modname)
     assert mod.__doc__ and mod.__doc__.strip(), f"{modname} has no module docstring"
     missing = [n for n, v in _public(mod) if (inspect.isfunction(v) or inspect.isclass(v))
@@ -42,7 +39,7 @@ def _documented_params(doc):
             break
     else:
         return None
-    names = set()
+    names, prev = set(), None
     for line in lines[i + 2:]:
         if not line.strip():
             continue
