@@ -3,48 +3,148 @@
 ARPACK applies the shift-invert operator to one vector at a time; a sparse
 Cholesky solve with one right-hand side is bound by memory traffic through
 the factor, and a block of b right-hand sides costs far less than b single
-solves (92k-DOF horse, PARDISO: one solve 0.14 s, 16 together 0.9 s). This
-solver grows the Krylov space of ``OP = P (K - sigma M)^{-1} M`` (P the
-M-orthogonal projector off H0) a block at a time, with full
-M-reorthogonalisation (two passes of block classical Gram-Schmidt) into
-preallocated storage and no restarts. ``H = Q^T M OP Q`` comes from the
-orthogonalisation coefficients; its Ritz pairs (theta, s) give
-``lambda = sigma + 1 / theta``, and the block Lanczos relation gives each
-pair's residual ``||OP y - theta y||_M = ||R_{j+1} s_j||`` without a solve.
+solves (92k-DOF horse, PARDISO on one core: one solve 0.064 s, 12 together
+0.17 s). This solver grows the Krylov space of ``OP = P (K - sigma M)^{-1} M``
+(P the M-orthogonal projector off H0) a block at a time, into preallocated
+column-major storage and with no restarts.
+
+Orthogonalisation, per block ``W = OP Q_j``: a local pass against the last
+two blocks (where the block Lanczos recurrence puts all of ``W`` in exact
+arithmetic), then a full M-orthogonalisation pass against every stored block
+(the re-orthogonalisation that keeps the basis orthonormal to rounding),
+repeated only for a column whose removed part is larger than what remains;
+then Cholesky QR, twice. The full pass reads the whole basis and dominates
+the cost outside the solves, so it is measured: its largest coefficient
+(relative to the column norm) is the loss of orthogonality the local pass
+left. When that loss was below `SKIP_FULL_PASS_BELOW`, the next block goes
+without a full pass, and the one after always has one; the stored basis then
+stays M-orthonormal to about 1e-11 instead of 1e-15, far inside the
+semi-orthogonality (sqrt(eps) = 1.5e-8) under which the Ritz values keep
+full accuracy. On the 92k-DOF horse, 100 modes, blocks of 10: 14 of 33 full
+passes skipped, basis M-orthonormal to 2.2e-11 (2.3e-15 with every pass),
+Ritz values equal to 2.7e-13 either way. `modalsuper.modes` then M-orthonormalises the Ritz vectors and
+runs a Rayleigh-Ritz step with K and M themselves.
+
+``H = Q^T M OP Q`` comes from the orthogonalisation coefficients; its Ritz
+pairs (theta, s) give ``lambda = sigma + 1 / theta``, and the block Lanczos
+relation gives each pair's residual ``||OP y - theta y||_M = ||R_{j+1} s_j||``
+without a solve.
 """
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.blas import dgemm as _gemm, dtrsm as _trsm
 
-__all__ = ["block_lanczos"]
+__all__ = ["block_lanczos", "LanczosBreakdown"]
+
+#: A block skips the full re-orthogonalisation pass when the block before it
+#: had one and the last full pass found a loss of orthogonality below this
+#: (its largest coefficient against the stored basis over the column's
+#: M-norm), so at most every other block skips. A skipped block keeps the
+#: loss the local pass left (~4e-13 on the 92k-DOF horse when its
+#: predecessor was clean); the block after it sees that amplified (about
+#: 1e4-fold there: 4e-9) and removes it. The threshold sits below
+#: sqrt(eps) = 1.5e-8, the semi-orthogonality under which Ritz values keep
+#: full accuracy; where a pass finds more, the next block has a full pass
+#: too. Measured on the 92k-DOF horse (blocks of 10): 14 of 33 passes
+#: skipped, stored basis M-orthonormal to 2.2e-11, Ritz values equal to
+#: 2.7e-13 with and without skipping.
+SKIP_FULL_PASS_BELOW = 1e-8
+
+#: The Ritz pairs are checked after every block once the basis is large
+#: enough, except right after a check that found the worst residual above
+#: this multiple of `tol` (convergence there was about tenfold per block, so
+#: the skipped check could not have passed).
+SKIP_CHECK_ABOVE = 1e4
+
+#: Cholesky QR repeats itself when the Gram matrix of the block is worse
+#: conditioned than this (one pass then leaves more than ~1e-14 of
+#: M-orthonormality error). Lanczos blocks on the horse: 2 to 1.6e3.
+CHOLQR_ONE_PASS_COND = 1e2
+
+#: A column gets a second full pass when the part the first full pass
+#: removed is larger than this fraction of what remains (M-norms).
+REPEAT_PASS_RATIO = 1.0
 
 
-def _orthonormalize(W, Q, MQ, M, m):
-    """M-orthogonalise W against Q[:, :m] (two passes), then M-orthonormalise it.
+class LanczosBreakdown(RuntimeError):
+    """The Krylov block lost rank (an invariant subspace or a degenerate start)."""
 
-    Returns (W, MW, C, R) with ``W_in = Q C + W_out R``.
+
+def _cholesky_qr(W, MW):
+    """M-orthonormalise W in place of its span by Cholesky QR.
+
+    `W` and `MW` are Fortran-ordered (n, b) and overwritten. Returns
+    (W, MW, R) with ``W_in = W_out R``; M W follows W through the same
+    triangular solves, so no further product with M is needed. One pass
+    leaves an M-orthonormality error of about eps * cond(W^T M W); a second
+    pass runs when that condition number exceeds `CHOLQR_ONE_PASS_COND`.
+    """
+    R = np.eye(W.shape[1])
+    for _ in range(2):
+        G = _gemm(1.0, W, MW, trans_a=1)
+        G = 0.5 * (G + G.T)
+        try:
+            L = np.linalg.cholesky(G)
+        except np.linalg.LinAlgError:
+            raise LanczosBreakdown("the new Krylov block is rank deficient") from None
+        # W L^-T: a right-sided triangular solve (BLAS-3, in place)
+        W = _trsm(1.0, L, W, side=1, lower=1, trans_a=1, overwrite_b=1)
+        MW = _trsm(1.0, L, MW, side=1, lower=1, trans_a=1, overwrite_b=1)
+        R = L.T @ R
+        if np.linalg.cond(G) <= CHOLQR_ONE_PASS_COND:
+            break
+    return W, MW, R
+
+
+def _orthogonalize(W, Q, MQl, M, m, b, full=True):
+    """M-orthogonalise the new block W against Q[:, :m], then M-orthonormalise it.
+
+    `W` is Fortran-ordered (n, b) and overwritten; `MQl` holds ``M Q`` for
+    the last two stored blocks (its last ``m - lo`` columns belong to
+    ``Q[:, lo:m]``); ``full=False`` skips the full pass. Returns (W, MW, C,
+    R, n_repeat, loss) with ``W_in = Q[:, :m] C + W_out R``; `n_repeat`
+    counts the columns that needed a second full pass, `loss` is the largest
+    coefficient the full pass removed relative to its column's M-norm (0 when
+    skipped): how far from M-orthogonal to the basis the local pass had left
+    the block.
     """
     C = np.zeros((m, W.shape[1]))
-    for _ in range(2):
-        if m:
-            c = MQ[:, :m].T @ W
-            W -= Q[:, :m] @ c
-            C += c
-    R = np.eye(W.shape[1])
-    MW = M @ W
-    for _ in range(2):  # Cholesky QR, twice; M W follows W through the same triangular solve
-        G = W.T @ MW
-        L = np.linalg.cholesky(0.5 * (G + G.T))
-        W = sla.solve_triangular(L, W.T, lower=True).T
-        MW = sla.solve_triangular(L, MW.T, lower=True).T
-        R = L.T @ R
-    return W, MW, C, R
+    lo = max(m - 2 * b, 0)
+    MQ_loc = MQl[:, MQl.shape[1] - (m - lo):]
+    MW = np.asfortranarray(M @ W)
+    c = _gemm(1.0, MQ_loc, W, trans_a=1)  # local pass: the block recurrence's own terms
+    W = _gemm(-1.0, Q[:, lo:m], c, beta=1.0, c=W, overwrite_c=1)
+    MW = _gemm(-1.0, MQ_loc, c, beta=1.0, c=MW, overwrite_c=1)
+    C[lo:m] += c
+    if not full:
+        W, MW, R = _cholesky_qr(W, MW)
+        return W, MW, C, R, 0, 0.0
+    c = _gemm(1.0, Q[:, :m], MW, trans_a=1)  # full pass: Q^T M W, re-orthogonalisation
+    W = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=W, overwrite_c=1)
+    C += c
+    MW = np.asfortranarray(M @ W)  # a sparse product instead of storing M Q for every block
+    norm2 = np.einsum("ij,ij->j", W, MW)
+    loss = float(np.max(np.abs(c) / np.sqrt(norm2)))
+    again = np.sum(c * c, axis=0) > REPEAT_PASS_RATIO ** 2 * norm2
+    n_repeat = int(again.sum())
+    if n_repeat:
+        Wa = np.asfortranarray(W[:, again])
+        c = _gemm(1.0, Q[:, :m], np.asfortranarray(MW[:, again]), trans_a=1)
+        Wa = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=Wa, overwrite_c=1)
+        W[:, again] = Wa
+        C[:, again] += c
+        MW = np.asfortranarray(M @ W)
+    W, MW, R = _cholesky_qr(W, MW)
+    return W, MW, C, R, n_repeat, loss
 
 
 def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-12,
-                  max_dim=None, seed=0, progress=None):
+                  max_dim=None, seed=0, start=None, progress=None):
     """Lowest `n_wanted` eigenpairs of the pencil (K, M) above the shift `sigma`.
 
     Parameters
@@ -63,10 +163,13 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     tol : float, optional
         Converged when every wanted pair has ``||OP y - theta y||_M / theta < tol``.
     max_dim : int, optional
-        Largest Krylov dimension (default ``max(8 n_wanted, 20 block)``);
-        `RuntimeError` beyond it.
+        Largest Krylov dimension (default ``8 n_wanted + 20 block``; only the
+        part of the storage in use is touched); `RuntimeError` beyond it.
     seed : int, optional
-        Seed of the random starting block.
+        Seed of the random part of the starting block.
+    start : ndarray, shape (n, k), optional
+        Fields to start from (``k <= block``; random columns fill the rest).
+        Smooth fields, rich in the low modes, save a few blocks.
     progress : callable, optional
         Called with a message after each block.
 
@@ -77,38 +180,85 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     X : ndarray, shape (n, n_wanted)
         Ritz vectors (M-orthonormal).
     stats : dict
-        ``n_blocks``, ``block``, ``dim``, ``max_residual``.
+        ``n_blocks`` (solves with a block), ``block``, ``dim``, ``max_residual``,
+        ``repeat_passes`` (columns that needed a second full pass),
+        ``skipped_passes`` (blocks without a full pass), ``max_loss`` (the
+        largest loss of orthogonality a full pass found), ``timings_s``
+        (``solve``, ``orthogonalize`` with the storage of the basis, ``ritz``:
+        the projected eigenproblems and the Ritz vectors).
+
+    Raises
+    ------
+    RuntimeError
+        No convergence within `max_dim`; `LanczosBreakdown` (a subclass) when
+        a block loses rank.
     """
     n = M.shape[0]
     b = int(block)
     r = 0 if deflate is None else deflate.shape[1]
-    max_dim = int(min(max_dim or max(8 * n_wanted, 20 * b), n - r - b))
-    Mdef = None if deflate is None else M @ deflate
+    if n_wanted < 1 or n_wanted > n - r - b:
+        raise ValueError(f"n_wanted must be between 1 and {n - r - b} for this problem, got {n_wanted}")
+    max_dim = int(min(max_dim or 8 * n_wanted + 20 * b, n - r - b))
+    if deflate is not None:
+        deflate = np.asfortranarray(deflate, dtype=np.float64)
+        Mdef = np.asfortranarray(M @ deflate)
 
-    def project(W):
+    def project(W, passes=1):
+        """W off H0 (Fortran order, in place). One pass in the iteration: OP
+        keeps the M-complement of H0 invariant, so only rounding is removed;
+        two for the random start."""
+        W = np.asfortranarray(W, dtype=np.float64)
         if deflate is not None:
-            for _ in range(2):
-                W = W - deflate @ (Mdef.T @ W)
+            for _ in range(passes):
+                W = _gemm(-1.0, deflate, _gemm(1.0, Mdef, W, trans_a=1), beta=1.0, c=W, overwrite_c=1)
         return W
 
-    Q = np.empty((n, max_dim + b))
-    MQ = np.empty((n, max_dim + b))
+    # column-major: a block is contiguous, and pages are touched only as the basis
+    # grows; M Q is kept for the last two blocks only (the local pass and the next solve)
+    Q = np.empty((n, max_dim + b), order="F")
+    MQl = np.zeros((n, 2 * b), order="F")
     H = np.zeros((max_dim + b, max_dim + b))
-    W = project(np.random.default_rng(seed).standard_normal((n, b)))
-    W, MW, _, _ = _orthonormalize(W, Q, MQ, M, 0)
-    Q[:, :b], MQ[:, :b] = W, MW
-    m, n_blocks, worst = b, 0, np.inf
+    W = np.random.default_rng(seed).standard_normal((n, b))
+    if start is not None:
+        start = np.asarray(start, dtype=np.float64).reshape(n, -1)
+        if start.shape[1] > b:
+            raise ValueError(f"start has {start.shape[1]} columns, more than block={b}")
+        W[:, :start.shape[1]] = start / np.abs(start).max(axis=0)
+    W = project(W, passes=2)
+    W, MW, _ = _cholesky_qr(W, np.asfortranarray(M @ W))
+    Q[:, :b], MQl[:, b:] = W, MW
+    m, n_blocks, worst, n_repeat = b, 0, np.inf, 0
+    last_full, last_loss, n_skipped, max_loss = True, np.inf, 0, 0.0
+    check_next = True
+    t = {"solve": 0.0, "orthogonalize": 0.0, "ritz": 0.0}
+    clock = time.perf_counter
     while True:
-        W = project(solve(MQ[:, m - b:m]))
+        t0 = clock()
+        W = solve(MQl[:, b:])
+        t1 = clock()
+        W = project(W)
         n_blocks += 1
-        W, MW, C, R = _orthonormalize(W, Q, MQ, M, m)
+        full = not (last_full and last_loss < SKIP_FULL_PASS_BELOW)
+        W, MW, C, R, rep, loss = _orthogonalize(W, Q, MQl, M, m, b, full)
+        n_repeat += rep
+        n_skipped += not full
+        max_loss = max(max_loss, loss)
+        last_full, last_loss = full, (loss if full else last_loss)
         H[:m, m - b:m] = C
-        Hm = 0.5 * (H[:m, :m] + H[:m, :m].T)
-        theta, S = np.linalg.eigh(Hm)
-        theta, S = theta[::-1], S[:, ::-1]  # largest theta first = lowest lambda
-        if m >= n_wanted:
-            resid = np.linalg.norm(R @ S[m - b:m, :n_wanted], axis=0) / np.abs(theta[:n_wanted])
+        t2 = clock()
+        t["solve"] += t1 - t0
+        t["orthogonalize"] += t2 - t1
+        if m >= n_wanted and not check_next and m + b <= max_dim:
+            check_next = True  # skipped this one: far from converged at the last check
+        elif m >= n_wanted:
+            Hm = 0.5 * (H[:m, :m] + H[:m, :m].T)
+            theta, S = sla.eigh(Hm, subset_by_index=[m - n_wanted, m - 1], driver="evr",
+                                check_finite=False)
+            theta, S = theta[::-1], S[:, ::-1]  # largest theta first = lowest lambda
+            resid = np.linalg.norm(R @ S[m - b:m], axis=0) / np.abs(theta)
             worst = float(resid.max())
+            t["ritz"] += clock() - t2
+            check_next = worst < SKIP_CHECK_ABOVE * tol
             if progress is not None:
                 progress(f"block Lanczos: dimension {m}, worst relative residual {worst:.1e}")
             if worst < tol:
@@ -116,11 +266,19 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         if m + b > max_dim:
             raise RuntimeError(f"block Lanczos did not converge within dimension {max_dim} "
                                f"(worst relative residual {worst:.2e}, tol {tol:g})")
-        Q[:, m:m + b], MQ[:, m:m + b] = W, MW
+        t2 = clock()
+        Q[:, m:m + b] = W
+        MQl[:, :b] = MQl[:, b:]
+        MQl[:, b:] = MW
         H[m:m + b, m - b:m] = R
         m += b
-    X = Q[:, :m] @ S[:, :n_wanted]
-    lam = sigma + 1.0 / theta[:n_wanted]
+        t["orthogonalize"] += clock() - t2
+    t2 = clock()
+    X = Q[:, :m] @ S
+    lam = sigma + 1.0 / theta
     order = np.argsort(lam)
+    t["ritz"] += clock() - t2
     return lam[order], X[:, order], {"n_blocks": n_blocks, "block": b, "dim": m,
-                                     "max_residual": worst}
+                                     "max_residual": worst, "repeat_passes": n_repeat,
+                                     "skipped_passes": n_skipped, "max_loss": max_loss,
+                                     "timings_s": t}

@@ -39,18 +39,30 @@ class ModalError(ValueError):
 def _m_orthonormalize(V, M, *, against=None):
     """M-orthonormal basis of span(V) (columns), M-orthogonal to `against`.
 
-    Two passes of classical Gram-Schmidt against `against`, then a Cholesky
-    factor of the Gram matrix (twice, for rounding), which keeps the span and
-    is exact to rounding for well-conditioned V.
+    Classical Gram-Schmidt against `against` (M-orthonormal), then Cholesky
+    QR of the Gram matrix; a second pass only when the first found V far
+    from that (coefficients against `against` or ``|G - I|`` above
+    `tolerances.ORTHO_ONE_PASS`): for input already orthonormal to that level
+    (Lanczos Ritz vectors) one pass leaves it orthonormal to rounding, and
+    each pass costs a product with M.
     """
     V = np.array(V, dtype=np.float64, copy=True)
+    Ma = None if against is None or not against.shape[1] else M @ against
     for _ in range(2):
-        if against is not None and against.shape[1]:
-            V -= against @ (against.T @ (M @ V))
-        G = V.T @ (M @ V)
+        MV = M @ V
+        far = 0.0
+        if Ma is not None:
+            c = against.T @ MV
+            V -= against @ c
+            MV -= Ma @ c
+            far = float(np.abs(c).max(initial=0.0))
+        G = V.T @ MV
         G = 0.5 * (G + G.T)
+        far = max(far, float(np.abs(G - np.eye(G.shape[0])).max(initial=0.0)))
         L = np.linalg.cholesky(G)
-        V = np.linalg.solve(L, V.T).T
+        V = sla.solve_triangular(L, V.T, lower=True, check_finite=False).T
+        if far < tol.ORTHO_ONE_PASS:
+            break
     return V
 
 
@@ -215,16 +227,19 @@ class ModalBasis:
             sigma = -(2 * np.pi * shift_hz) ** 2
         say(f"factorising K - sigma M ({K.shape[0]} DOFs)")
         t0 = time.perf_counter()
-        A = (K - sigma * M).tocsc()
-        solver = factorize_spd(A)
+        solver = factorize_spd(K - sigma * M)
         timings["factorize"] = time.perf_counter() - t0
         Mq0 = M @ q0
 
         n_solves = [0]
         info_extra = {}
 
+        solve_time = [0.0]
+
         def op(x):
+            t_s = time.perf_counter()
             y = solver.solve(x)
+            solve_time[0] += time.perf_counter() - t_s
             n_solves[0] += 1
             if n_solves[0] % tol.PROGRESS_EVERY_SOLVES == 0:
                 say(f"Lanczos: {n_solves[0]} solves")
@@ -274,6 +289,8 @@ class ModalBasis:
                 )
             vals, vecs = vals[keep], vecs[:, keep]
         timings["lanczos"] = time.perf_counter() - t0
+        if "block_lanczos" not in info_extra:
+            info_extra["arpack"] = {"n_solves": n_solves[0], "solve_s": solve_time[0]}
         kind = "block Lanczos" if "block_lanczos" in info_extra else "Lanczos (ARPACK)"
         solver_name = f"shift-invert {kind} + {solver.backend}"
         return cls._finish(model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings,

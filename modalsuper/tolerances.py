@@ -59,14 +59,26 @@ BALANCE_ROUTE_RTOL = 1e-12
 #: The eigen-solver reports progress every this many shift-invert solves.
 PROGRESS_EVERY_SOLVES = 100
 
-#: ModalBasis.compute(method="auto") uses the block Lanczos of
-#: modalsuper.eigensolver from this many unknowns on (ARPACK below): on the
-#: 92k-DOF horse it took 29 s against ARPACK's 56 s for 100 modes, the
-#: factorisation aside; at 35k DOFs ARPACK is as fast.
-BLOCK_LANCZOS_MIN_DOFS = 60_000
+#: M-orthonormalisation in ModalBasis: one Gram-Schmidt + Cholesky QR pass is
+#: enough when the input is M-orthonormal (and M-orthogonal to H0) to this
+#: level; otherwise a second pass (the error after a pass is about eps times
+#: the condition of the Gram matrix).
+ORTHO_ONE_PASS = 1e-8
 
-#: Block size of that solver (16 columns cost about 6 single solves).
-BLOCK_LANCZOS_SIZE = 16
+#: ModalBasis.compute(method="auto") uses the block Lanczos of
+#: modalsuper.eigensolver from this many free unknowns on (ARPACK below and as
+#: fallback). With PARDISO on one core it was faster at every size measured:
+#: 100 modes in 0.24 s against 0.44 s (1.9k DOFs, 50 modes), 2.0 against 3.0 s
+#: (10.7k), 3.4 against 6.1 s (35k horse), 15 against 27 s (92k horse).
+BLOCK_LANCZOS_MIN_DOFS = 1_500
+
+#: Block size of that solver. On the P2 horse, 100 modes, one core: at 92k
+#: DOFs b = 8, 12, 16, 24, 32 need 312, 360, 416, 504, 608 right-hand sides
+#: at about the same solve time; the orthogonalisation, which reads the
+#: whole basis, and the first touch of its memory grow with the dimension:
+#: at 101k DOFs b = 8, 10, 12, 16 gave 14.5, 14.1-14.3, 14.0-14.6, 15.0 s in
+#: all, the orthogonalisation 19-20 % of it at b = 8 and 10, 21 % at 12.
+BLOCK_LANCZOS_SIZE = 10
 
 #: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.
 BLOCK_LANCZOS_RTOL = 1e-12

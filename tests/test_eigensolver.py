@@ -5,7 +5,8 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from modalsuper.eigensolver import block_lanczos
+import modalsuper.eigensolver as es
+from modalsuper.eigensolver import LanczosBreakdown, block_lanczos
 
 
 def _pencil(n=400, seed=1):
@@ -32,6 +33,64 @@ def test_matches_dense_eigh_with_deflation():
     np.testing.assert_allclose(X.T @ (M @ X), np.eye(20), atol=1e-10)
     np.testing.assert_allclose(null.T @ (M @ X), 0.0, atol=1e-10)
     assert stats["max_residual"] < 1e-12 and stats["dim"] % 8 == 0
+    # the measured loss of orthogonality stays small, and it let some blocks skip the full pass
+    assert stats["skipped_passes"] >= 1 and stats["max_loss"] < 1e-10
+    assert set(stats["timings_s"]) == {"solve", "orthogonalize", "ritz"}
+    assert all(v >= 0 for v in stats["timings_s"].values())
+
+
+def _factor(K, M, sigma=-1.0):
+    lu = sla.cho_factor(K - sigma * M.toarray())
+    return lambda B: sla.cho_solve(lu, B)
+
+
+def test_skipping_full_passes_changes_nothing_that_matters(monkeypatch):
+    K, M, d, null = _pencil()
+    solve = _factor(K, M)
+    lam, X, st = block_lanczos(solve, M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
+    monkeypatch.setattr(es, "SKIP_FULL_PASS_BELOW", 0.0)  # a full pass on every block
+    lam_f, X_f, st_f = block_lanczos(solve, M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
+    assert st["skipped_passes"] >= 1 and st_f["skipped_passes"] == 0
+    np.testing.assert_allclose(lam, lam_f, rtol=1e-12)
+    assert np.abs(X.T @ (M @ X) - np.eye(20)).max() < 1e-11
+
+
+def test_repeated_eigenvalues_come_out_as_an_orthonormal_cluster_basis():
+    n = 300
+    rng = np.random.default_rng(4)
+    d = np.concatenate([[0.0, 0.0], np.full(5, 7.0), np.sort(rng.uniform(10.0, 1e3, n - 7))])
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    K, M = (Q * d) @ Q.T, sp.identity(n, format="csr")
+    lam, X, _ = block_lanczos(_factor(K, M), M, 8, sigma=-1.0, deflate=Q[:, :2], block=6)
+    np.testing.assert_allclose(lam, d[2:10], rtol=1e-11)
+    np.testing.assert_allclose(X.T @ X, np.eye(8), atol=1e-11)
+    # the five computed vectors of the cluster span the exact eigenspace
+    cos = np.linalg.svd(Q[:, 2:7].T @ X[:, :5], compute_uv=False)
+    np.testing.assert_allclose(cos, 1.0, atol=1e-10)
+
+
+def test_start_fields():
+    K, M, d, null = _pencil()
+    solve = _factor(K, M)
+    _, _, st_rand = block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8)
+    # starting from the wanted eigenvectors themselves converges at once
+    w, V = sla.eigh(K, M.toarray())
+    lam, _, st = block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8, start=V[:, 3:11])
+    np.testing.assert_allclose(lam, d[3:11], rtol=1e-10)
+    assert st["n_blocks"] < st_rand["n_blocks"]
+    with pytest.raises(ValueError, match="start has 9 columns, more than block=8"):
+        block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8, start=V[:, :9])
+    with pytest.raises(LanczosBreakdown, match="rank deficient"):
+        block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8,
+                      start=np.column_stack([V[:, 5]] * 8))
+
+
+def test_rejects_impossible_n_wanted():
+    K, M, d, null = _pencil()
+    with pytest.raises(ValueError, match="n_wanted must be between 1 and 389 for this problem, got 390"):
+        block_lanczos(_factor(K, M), M, 390, sigma=-1.0, deflate=null, block=8)
+    with pytest.raises(ValueError, match="got 0"):
+        block_lanczos(_factor(K, M), M, 0, sigma=-1.0, deflate=null, block=8)
 
 
 def test_raises_when_the_dimension_is_too_small():
