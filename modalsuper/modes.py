@@ -170,7 +170,8 @@ class ModalBasis:
             Eigen-solver: ARPACK (one solve per Lanczos step), or the block
             Lanczos of `modalsuper.eigensolver` (one pass through the factor
             per block; ARPACK takes over if it does not converge). ``"auto"``:
-            block from `tolerances.BLOCK_LANCZOS_MIN_DOFS` unknowns on.
+            block from `tolerances.BLOCK_LANCZOS_MIN_DOFS` unknowns on, for at
+            most `tolerances.BLOCK_LANCZOS_MAX_FRACTION` of them as modes.
 
         Returns
         -------
@@ -250,9 +251,10 @@ class ModalBasis:
         v0 = rng.standard_normal(K.shape[0])
         v0 -= q0 @ (Mq0.T @ v0)
 
-        use_block = method == "block" or (method == "auto" and n_free >= tol.BLOCK_LANCZOS_MIN_DOFS)
-
         def solve(k):
+            use_block = method == "block" or (
+                method == "auto" and n_free >= tol.BLOCK_LANCZOS_MIN_DOFS
+                and k <= tol.BLOCK_LANCZOS_MAX_FRACTION * n_free)
             if use_block:
                 say(f"block Lanczos for {k} modes (blocks of {tol.BLOCK_LANCZOS_SIZE})")
                 try:

@@ -72,13 +72,22 @@ ORTHO_ONE_PASS = 1e-8
 #: (10.7k), 3.4 against 6.1 s (35k horse), 15 against 27 s (92k horse).
 BLOCK_LANCZOS_MIN_DOFS = 1_500
 
+#: ... and only for at most this fraction of them as modes: the block method's
+#: basis grows faster than ARPACK's, and for many modes of a small model its
+#: orthogonalisation costs more than the solves save. Measured, one core
+#: (ARPACK against block): 1 575 DOFs, 80 modes 0.22 / 0.27 s, 320 modes
+#: 1.6 / 4.0 s; 10 725 DOFs, 100 modes 2.5 / 1.6 s, 400 modes 16.9 / 13.2 s,
+#: 1 000 modes 114 / 198 s.
+BLOCK_LANCZOS_MAX_FRACTION = 0.04
+
 #: Block size of that solver. On the P2 horse, 100 modes, one core: at 92k
 #: DOFs b = 8, 12, 16, 24, 32 need 312, 360, 416, 504, 608 right-hand sides
-#: at about the same solve time; the orthogonalisation, which reads the
-#: whole basis, and the first touch of its memory grow with the dimension:
-#: at 101k DOFs b = 8, 10, 12, 16 gave 14.5, 14.1-14.3, 14.0-14.6, 15.0 s in
-#: all, the orthogonalisation 19-20 % of it at b = 8 and 10, 21 % at 12.
-BLOCK_LANCZOS_SIZE = 10
+#: at about the same solve time, while the orthogonalisation (which reads the
+#: whole basis) and the first touch of its memory grow with the dimension.
+#: At 101k DOFs, two runs each: b = 8: 14.0-14.6 s in all, orthogonalisation
+#: 18.6-18.9 % of it; b = 10: 14.2-14.3 s, 20.4-20.7 %; b = 12: 13.9-14.3 s,
+#: 21 %; b = 16: 15.0 s, 25 %.
+BLOCK_LANCZOS_SIZE = 8
 
 #: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.
 BLOCK_LANCZOS_RTOL = 1e-12

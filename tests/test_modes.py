@@ -186,3 +186,16 @@ def test_m_orthonormalize_one_and_two_passes(bar_model):
         off = V - phi0 @ (phi0.T @ (M @ V))
         coef = np.linalg.lstsq(Q, off, rcond=None)[0]
         assert np.linalg.norm(Q @ coef - off) <= 1e-10 * np.linalg.norm(off)
+
+
+def test_auto_method_picks_block_for_few_modes_of_a_larger_model():
+    from modalsuper import tolerances as tol
+
+    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+    assert model.n_q >= tol.BLOCK_LANCZOS_MIN_DOFS
+    few = int(tol.BLOCK_LANCZOS_MAX_FRACTION * model.n_q)
+    a = ModalBasis.compute(model, n_modes=few)
+    b = ModalBasis.compute(model, n_modes=few + 10)
+    assert "block Lanczos" in a.info["solver"] and a.info["block_lanczos"]["block"] == tol.BLOCK_LANCZOS_SIZE
+    assert "ARPACK" in b.info["solver"] and b.info["arpack"]["n_solves"] > few
+    np.testing.assert_allclose(a.omega, b.omega[:few], rtol=1e-10)
