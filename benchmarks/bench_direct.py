@@ -78,6 +78,7 @@ def main(argv=None) -> int:
     args = _parse(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", str(args.blas_threads))
     os.environ.setdefault("OMP_NUM_THREADS", str(args.blas_threads))
+    os.environ.setdefault("MKL_NUM_THREADS", str(args.blas_threads))  # PARDISO reads it at its first call
     import types
 
     import numpy as np

@@ -25,7 +25,8 @@ import os
 import sys
 import time
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+for _v in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS"):  # one core, PARDISO included
+    os.environ.setdefault(_v, "1")
 
 import numpy as np  # noqa: E402
 

@@ -274,11 +274,11 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         m += b
         t["orthogonalize"] += clock() - t2
     t2 = clock()
-    X = Q[:, :m] @ S
     lam = sigma + 1.0 / theta
     order = np.argsort(lam)
+    X = Q[:, :m] @ S[:, order]  # ordered before the product: no copy of the tall result
     t["ritz"] += clock() - t2
-    return lam[order], X[:, order], {"n_blocks": n_blocks, "block": b, "dim": m,
+    return lam[order], X, {"n_blocks": n_blocks, "block": b, "dim": m,
                                      "max_residual": worst, "repeat_passes": n_repeat,
                                      "skipped_passes": n_skipped, "max_loss": max_loss,
                                      "timings_s": t}

@@ -67,9 +67,10 @@ ORTHO_ONE_PASS = 1e-8
 
 #: ModalBasis.compute(method="auto") uses the block Lanczos of
 #: modalsuper.eigensolver from this many free unknowns on (ARPACK below and as
-#: fallback). With PARDISO on one core it was faster at every size measured:
-#: 100 modes in 0.24 s against 0.44 s (1.9k DOFs, 50 modes), 2.0 against 3.0 s
-#: (10.7k), 3.4 against 6.1 s (35k horse), 15 against 27 s (92k horse).
+#: fallback). With PARDISO on one core, blocks of 8, it was faster at every
+#: size measured (block against ARPACK): 50 modes at 1.9k DOFs 0.19 / 0.54 s;
+#: 100 modes at 10.7k 1.6 / 2.4 s, 26k horse 1.9 / 3.3 s, 35k horse 2.6 /
+#: 5.2 s, 101k horse 14.7 / 30.3 s.
 BLOCK_LANCZOS_MIN_DOFS = 1_500
 
 #: ... and only for at most this fraction of them as modes: the block method's
