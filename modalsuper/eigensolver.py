@@ -13,17 +13,18 @@ two blocks (where the block Lanczos recurrence puts all of ``W`` in exact
 arithmetic), then a full M-orthogonalisation pass against every stored block
 (the re-orthogonalisation that keeps the basis orthonormal to rounding),
 repeated only for a column whose removed part is larger than what remains;
-then Cholesky QR, twice. The full pass reads the whole basis and dominates
-the cost outside the solves, so it is measured: its largest coefficient
-(relative to the column norm) is the loss of orthogonality the local pass
-left. When that loss was below `SKIP_FULL_PASS_BELOW`, the next block goes
-without a full pass, and the one after always has one; the stored basis then
-stays M-orthonormal to about 1e-11 instead of 1e-15, far inside the
-semi-orthogonality (sqrt(eps) = 1.5e-8) under which the Ritz values keep
-full accuracy. On the 92k-DOF horse, 100 modes, blocks of 10: 14 of 33 full
-passes skipped, basis M-orthonormal to 2.2e-11 (2.3e-15 with every pass),
-Ritz values equal to 2.7e-13 either way. `modalsuper.modes` then M-orthonormalises the Ritz vectors and
-runs a Rayleigh-Ritz step with K and M themselves.
+then Cholesky QR (twice when the block is ill-conditioned). This is
+classical Gram-Schmidt applied twice ("twice is enough") with the first pass
+restricted to where the recurrence puts the mass, so one full pass is paid
+per block instead of two. Tried and dropped: skipping the full pass on
+alternate blocks while the loss of orthogonality it measures stays small
+(0.9 s faster at 101k DOFs and Ritz values unchanged to 3e-13, but the basis
+only M-orthonormal to 2e-11 and the worst eigenvector residual
+``|K phi - lambda M phi| / |K phi|`` 4.7e-6 instead of 2.4e-10 on the 26k-DOF
+horse, where ARPACK gives 1.4e-10); keeping M Q for two blocks only (half
+the memory, but a second product with M per block: 24 % of the time at 101k
+against 23 %); a thick restart at dimension 200 (fewer columns to
+re-orthogonalise against, more blocks and restart products: slower in all).
 
 ``H = Q^T M OP Q`` comes from the orthogonalisation coefficients; its Ritz
 pairs (theta, s) give ``lambda = sigma + 1 / theta``, and the block Lanczos
@@ -40,20 +41,6 @@ import scipy.linalg as sla
 from scipy.linalg.blas import dgemm as _gemm, dtrsm as _trsm
 
 __all__ = ["block_lanczos", "LanczosBreakdown"]
-
-#: A block skips the full re-orthogonalisation pass when the block before it
-#: had one and the last full pass found a loss of orthogonality below this
-#: (its largest coefficient against the stored basis over the column's
-#: M-norm), so at most every other block skips. A skipped block keeps the
-#: loss the local pass left (~4e-13 on the 92k-DOF horse when its
-#: predecessor was clean); the block after it sees that amplified (about
-#: 1e4-fold there: 4e-9) and removes it. The threshold sits below
-#: sqrt(eps) = 1.5e-8, the semi-orthogonality under which Ritz values keep
-#: full accuracy; where a pass finds more, the next block has a full pass
-#: too. Measured on the 92k-DOF horse (blocks of 10): 14 of 33 passes
-#: skipped, stored basis M-orthonormal to 2.2e-11, Ritz values equal to
-#: 2.7e-13 with and without skipping.
-SKIP_FULL_PASS_BELOW = 1e-8
 
 #: The Ritz pairs are checked after every block once the basis is large
 #: enough, except right after a check that found the worst residual above
@@ -101,40 +88,32 @@ def _cholesky_qr(W, MW):
     return W, MW, R
 
 
-def _orthogonalize(W, Q, MQl, M, m, b, full=True):
+def _orthogonalize(W, Q, MQ, M, m, b):
     """M-orthogonalise the new block W against Q[:, :m], then M-orthonormalise it.
 
-    `W` is Fortran-ordered (n, b) and overwritten; `MQl` holds ``M Q`` for
-    the last two stored blocks (its last ``m - lo`` columns belong to
-    ``Q[:, lo:m]``); ``full=False`` skips the full pass. Returns (W, MW, C,
-    R, n_repeat, loss) with ``W_in = Q[:, :m] C + W_out R``; `n_repeat`
-    counts the columns that needed a second full pass, `loss` is the largest
-    coefficient the full pass removed relative to its column's M-norm (0 when
-    skipped): how far from M-orthogonal to the basis the local pass had left
-    the block.
+    `W` is Fortran-ordered (n, b) and overwritten; ``MQ[:, :m]`` holds
+    ``M Q[:, :m]``. Returns (W, MW, C, R, n_repeat, loss) with ``W_in =
+    Q[:, :m] C + W_out R``; `n_repeat` counts the columns that needed a second
+    full pass, `loss` is the largest coefficient the full pass removed
+    relative to its column's M-norm: how far from M-orthogonal to the basis
+    the local pass had left the block.
     """
     C = np.zeros((m, W.shape[1]))
     lo = max(m - 2 * b, 0)
-    MQ_loc = MQl[:, MQl.shape[1] - (m - lo):]
-    MW = np.asfortranarray(M @ W)
-    c = _gemm(1.0, MQ_loc, W, trans_a=1)  # local pass: the block recurrence's own terms
+    c = _gemm(1.0, MQ[:, lo:m], W, trans_a=1)  # local pass: the block recurrence's own terms
     W = _gemm(-1.0, Q[:, lo:m], c, beta=1.0, c=W, overwrite_c=1)
-    MW = _gemm(-1.0, MQ_loc, c, beta=1.0, c=MW, overwrite_c=1)
     C[lo:m] += c
-    if not full:
-        W, MW, R = _cholesky_qr(W, MW)
-        return W, MW, C, R, 0, 0.0
-    c = _gemm(1.0, Q[:, :m], MW, trans_a=1)  # full pass: Q^T M W, re-orthogonalisation
+    c = _gemm(1.0, MQ[:, :m], W, trans_a=1)  # full pass: re-orthogonalisation
     W = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=W, overwrite_c=1)
     C += c
-    MW = np.asfortranarray(M @ W)  # a sparse product instead of storing M Q for every block
+    MW = np.asfortranarray(M @ W)  # the one sparse product per block
     norm2 = np.einsum("ij,ij->j", W, MW)
     loss = float(np.max(np.abs(c) / np.sqrt(norm2)))
     again = np.sum(c * c, axis=0) > REPEAT_PASS_RATIO ** 2 * norm2
     n_repeat = int(again.sum())
     if n_repeat:
         Wa = np.asfortranarray(W[:, again])
-        c = _gemm(1.0, Q[:, :m], np.asfortranarray(MW[:, again]), trans_a=1)
+        c = _gemm(1.0, MQ[:, :m], Wa, trans_a=1)
         Wa = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=Wa, overwrite_c=1)
         W[:, again] = Wa
         C[:, again] += c
@@ -182,8 +161,8 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     stats : dict
         ``n_blocks`` (solves with a block), ``block``, ``dim``, ``max_residual``,
         ``repeat_passes`` (columns that needed a second full pass),
-        ``skipped_passes`` (blocks without a full pass), ``max_loss`` (the
-        largest loss of orthogonality a full pass found), ``timings_s``
+        ``max_loss`` (the largest loss of orthogonality a full pass found,
+        relative to the column norms), ``timings_s``
         (``solve``, ``orthogonalize`` with the storage of the basis, ``ritz``:
         the projected eigenproblems and the Ritz vectors).
 
@@ -213,10 +192,9 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
                 W = _gemm(-1.0, deflate, _gemm(1.0, Mdef, W, trans_a=1), beta=1.0, c=W, overwrite_c=1)
         return W
 
-    # column-major: a block is contiguous, and pages are touched only as the basis
-    # grows; M Q is kept for the last two blocks only (the local pass and the next solve)
+    # column-major: a block is contiguous, and pages are touched only as the basis grows
     Q = np.empty((n, max_dim + b), order="F")
-    MQl = np.zeros((n, 2 * b), order="F")
+    MQ = np.empty((n, max_dim + b), order="F")
     H = np.zeros((max_dim + b, max_dim + b))
     W = np.random.default_rng(seed).standard_normal((n, b))
     if start is not None:
@@ -226,24 +204,21 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         W[:, :start.shape[1]] = start / np.abs(start).max(axis=0)
     W = project(W, passes=2)
     W, MW, _ = _cholesky_qr(W, np.asfortranarray(M @ W))
-    Q[:, :b], MQl[:, b:] = W, MW
+    Q[:, :b], MQ[:, :b] = W, MW
     m, n_blocks, worst, n_repeat = b, 0, np.inf, 0
-    last_full, last_loss, n_skipped, max_loss = True, np.inf, 0, 0.0
+    max_loss = 0.0
     check_next = True
     t = {"solve": 0.0, "orthogonalize": 0.0, "ritz": 0.0}
     clock = time.perf_counter
     while True:
         t0 = clock()
-        W = solve(MQl[:, b:])
+        W = solve(MQ[:, m - b:m])
         t1 = clock()
         W = project(W)
         n_blocks += 1
-        full = not (last_full and last_loss < SKIP_FULL_PASS_BELOW)
-        W, MW, C, R, rep, loss = _orthogonalize(W, Q, MQl, M, m, b, full)
+        W, MW, C, R, rep, loss = _orthogonalize(W, Q, MQ, M, m, b)
         n_repeat += rep
-        n_skipped += not full
         max_loss = max(max_loss, loss)
-        last_full, last_loss = full, (loss if full else last_loss)
         H[:m, m - b:m] = C
         t2 = clock()
         t["solve"] += t1 - t0
@@ -267,9 +242,7 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
             raise RuntimeError(f"block Lanczos did not converge within dimension {max_dim} "
                                f"(worst relative residual {worst:.2e}, tol {tol:g})")
         t2 = clock()
-        Q[:, m:m + b] = W
-        MQl[:, :b] = MQl[:, b:]
-        MQl[:, b:] = MW
+        Q[:, m:m + b], MQ[:, m:m + b] = W, MW
         H[m:m + b, m - b:m] = R
         m += b
         t["orthogonalize"] += clock() - t2
@@ -280,5 +253,5 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     t["ritz"] += clock() - t2
     return lam[order], X, {"n_blocks": n_blocks, "block": b, "dim": m,
                                      "max_residual": worst, "repeat_passes": n_repeat,
-                                     "skipped_passes": n_skipped, "max_loss": max_loss,
+                                     "max_loss": max_loss,
                                      "timings_s": t}

@@ -68,9 +68,9 @@ ORTHO_ONE_PASS = 1e-8
 #: ModalBasis.compute(method="auto") uses the block Lanczos of
 #: modalsuper.eigensolver from this many free unknowns on (ARPACK below and as
 #: fallback). With PARDISO on one core, blocks of 8, it was faster at every
-#: size measured (block against ARPACK): 50 modes at 1.9k DOFs 0.19 / 0.54 s;
-#: 100 modes at 10.7k 1.6 / 2.4 s, 26k horse 1.9 / 3.3 s, 35k horse 2.6 /
-#: 5.2 s, 101k horse 14.7 / 30.3 s.
+#: size measured (block against ARPACK): 50 modes at 1.9k DOFs 0.19 / 0.35 s;
+#: 100 modes at 10.7k 2.4 / 3.0 s, 26k horse 2.2 / 4.0 s, 35k horse 3.1 /
+#: 6.1 s, 101k horse 15.1 / 31.2 s.
 BLOCK_LANCZOS_MIN_DOFS = 1_500
 
 #: ... and only for at most this fraction of them as modes: the block method's
@@ -85,9 +85,8 @@ BLOCK_LANCZOS_MAX_FRACTION = 0.04
 #: DOFs b = 8, 12, 16, 24, 32 need 312, 360, 416, 504, 608 right-hand sides
 #: at about the same solve time, while the orthogonalisation (which reads the
 #: whole basis) and the first touch of its memory grow with the dimension.
-#: At 101k DOFs, two runs each: b = 8: 14.0-14.6 s in all, orthogonalisation
-#: 18.6-18.9 % of it; b = 10: 14.2-14.3 s, 20.4-20.7 %; b = 12: 13.9-14.3 s,
-#: 21 %; b = 16: 15.0 s, 25 %.
+#: At 101k DOFs, two runs each: b = 8 took 14.8-15.6 s in all, the
+#: orthogonalisation 22.7-22.9 % of it; b = 10 15.1-16.3 s, 24.7-24.9 %.
 BLOCK_LANCZOS_SIZE = 8
 
 #: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.

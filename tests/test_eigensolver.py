@@ -5,7 +5,6 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-import modalsuper.eigensolver as es
 from modalsuper.eigensolver import LanczosBreakdown, block_lanczos
 
 
@@ -33,8 +32,8 @@ def test_matches_dense_eigh_with_deflation():
     np.testing.assert_allclose(X.T @ (M @ X), np.eye(20), atol=1e-10)
     np.testing.assert_allclose(null.T @ (M @ X), 0.0, atol=1e-10)
     assert stats["max_residual"] < 1e-12 and stats["dim"] % 8 == 0
-    # the measured loss of orthogonality stays small, and it let some blocks skip the full pass
-    assert stats["skipped_passes"] >= 1 and stats["max_loss"] < 1e-10
+    # the loss of orthogonality the local pass leaves, which the full pass removes, is small
+    assert 0.0 < stats["max_loss"] < 1e-10
     assert set(stats["timings_s"]) == {"solve", "orthogonalize", "ritz"}
     assert all(v >= 0 for v in stats["timings_s"].values())
 
@@ -44,15 +43,13 @@ def _factor(K, M, sigma=-1.0):
     return lambda B: sla.cho_solve(lu, B)
 
 
-def test_skipping_full_passes_changes_nothing_that_matters(monkeypatch):
+def test_eigenvectors_have_small_residuals_in_k():
+    """Each Ritz pair satisfies K x = lambda M x to rounding (relative to |K x|), not
+    only in the shift-invert norm the convergence test uses."""
     K, M, d, null = _pencil()
-    solve = _factor(K, M)
-    lam, X, st = block_lanczos(solve, M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
-    monkeypatch.setattr(es, "SKIP_FULL_PASS_BELOW", 0.0)  # a full pass on every block
-    lam_f, X_f, st_f = block_lanczos(solve, M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
-    assert st["skipped_passes"] >= 1 and st_f["skipped_passes"] == 0
-    np.testing.assert_allclose(lam, lam_f, rtol=1e-12)
-    assert np.abs(X.T @ (M @ X) - np.eye(20)).max() < 1e-11
+    lam, X, _ = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
+    r = K @ X - (M @ X) * lam
+    assert np.max(np.linalg.norm(r, axis=0) / np.linalg.norm(K @ X, axis=0)) < 1e-11
 
 
 def test_repeated_eigenvalues_come_out_as_an_orthonormal_cluster_basis():

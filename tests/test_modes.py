@@ -199,3 +199,13 @@ def test_auto_method_picks_block_for_few_modes_of_a_larger_model():
     assert "block Lanczos" in a.info["solver"] and a.info["block_lanczos"]["block"] == tol.BLOCK_LANCZOS_SIZE
     assert "ARPACK" in b.info["solver"] and b.info["arpack"]["n_solves"] > few
     np.testing.assert_allclose(a.omega, b.omega[:few], rtol=1e-10)
+
+
+def test_block_lanczos_eigenvectors_satisfy_k_phi_equals_lambda_m_phi():
+    """The residual in K itself, which amplifies any high-frequency error in phi by
+    lambda_max / lambda: the shift-invert residual alone does not bound it (skipping
+    re-orthogonalisation passes kept the Ritz values but raised this to 5e-6)."""
+    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+    b = ModalBasis.compute(model, n_modes=40, method="block")
+    r = model.K @ b.phi - (model.M @ b.phi) * b.omega**2
+    assert np.max(np.linalg.norm(r, axis=0) / np.linalg.norm(model.K @ b.phi, axis=0)) < 1e-9
