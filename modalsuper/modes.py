@@ -252,6 +252,7 @@ class ModalBasis:
         v0 -= q0 @ (Mq0.T @ v0)
 
         def solve(k):
+            info_extra.pop("block_lanczos", None)  # the f_max loop may switch methods as k grows
             use_block = method == "block" or (
                 method == "auto" and n_free >= tol.BLOCK_LANCZOS_MIN_DOFS
                 and k <= tol.BLOCK_LANCZOS_MAX_FRACTION * n_free)

@@ -209,3 +209,18 @@ def test_block_lanczos_eigenvectors_satisfy_k_phi_equals_lambda_m_phi():
     b = ModalBasis.compute(model, n_modes=40, method="block")
     r = model.K @ b.phi - (model.M @ b.phi) * b.omega**2
     assert np.max(np.linalg.norm(r, axis=0) / np.linalg.norm(model.K @ b.phi, axis=0)) < 1e-9
+
+
+def test_f_max_reports_the_method_of_its_last_solve():
+    """The f_max path doubles the mode count; once it passes the block method's share
+    of the DOFs the last solve is ARPACK's, and the info must say so."""
+    from modalsuper import tolerances as tol
+
+    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+    ref = ModalBasis.compute(model, n_modes=100, method="arpack")
+    n_needed = int(tol.BLOCK_LANCZOS_MAX_FRACTION * model.n_q) + 5
+    f_max = 0.5 * (ref.freq[n_needed - 1] + ref.freq[n_needed])
+    b = ModalBasis.compute(model, f_max=f_max)
+    assert b.n_modes == n_needed
+    assert "ARPACK" in b.info["solver"] and "block_lanczos" not in b.info
+    np.testing.assert_allclose(b.freq, ref.freq[:n_needed], rtol=1e-10)
