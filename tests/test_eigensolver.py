@@ -96,3 +96,21 @@ def test_raises_when_the_dimension_is_too_small():
     with pytest.raises(RuntimeError, match="did not converge within dimension"):
         block_lanczos(lambda B: sla.cho_solve(lu, B), M, 20, sigma=-1.0, deflate=null, block=4,
                       max_dim=24)
+
+
+def test_a_block_nearly_inside_the_basis_gets_a_second_full_pass():
+    """When the full pass removes more than it leaves, classical Gram-Schmidt is
+    repeated for those columns ("twice is enough"), and the result is orthonormal."""
+    from modalsuper.eigensolver import _orthogonalize
+
+    n, b, m = 200, 4, 16
+    rng = np.random.default_rng(7)
+    M = sp.identity(n, format="csr")
+    Q = np.asfortranarray(np.linalg.qr(rng.standard_normal((n, m + b)))[0])
+    W = np.asfortranarray(Q[:, :b] @ rng.standard_normal((b, b)) + 1e-6 * rng.standard_normal((n, b)))
+    W_in = W.copy()
+    Wo, MWo, C, R, n_repeat, loss = _orthogonalize(W, Q, Q.copy(order="F"), M, m, b)
+    assert n_repeat == b and loss > 1e3
+    assert np.abs(Q[:, :m].T @ Wo).max() < 1e-14
+    np.testing.assert_allclose(Wo.T @ Wo, np.eye(b), atol=1e-13)
+    np.testing.assert_allclose(Q[:, :m] @ C + Wo @ R, W_in, atol=1e-14)
