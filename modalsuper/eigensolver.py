@@ -40,23 +40,9 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.blas import dgemm as _gemm, dtrsm as _trsm
 
+from .tolerances import CHOLQR_ONE_PASS_COND, REPEAT_PASS_RATIO, SKIP_CHECK_ABOVE
+
 __all__ = ["block_lanczos", "LanczosBreakdown"]
-
-#: The Ritz pairs are checked after every block once the basis is large
-#: enough, except right after a check that found the worst residual above
-#: this multiple of `tol` (convergence there was about tenfold per block, so
-#: the skipped check could not have passed).
-SKIP_CHECK_ABOVE = 1e4
-
-#: Cholesky QR repeats itself when the Gram matrix of the block is worse
-#: conditioned than this (one pass then leaves more than ~1e-14 of
-#: M-orthonormality error). Lanczos blocks on the horse: 2 to 1.6e3.
-CHOLQR_ONE_PASS_COND = 1e2
-
-#: A column gets a second full pass when the part the first full pass
-#: removed is larger than this fraction of what remains (M-norms).
-REPEAT_PASS_RATIO = 1.0
-
 
 class LanczosBreakdown(RuntimeError):
     """The Krylov block lost rank (an invariant subspace or a degenerate start)."""

@@ -91,3 +91,20 @@ BLOCK_LANCZOS_SIZE = 8
 
 #: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.
 BLOCK_LANCZOS_RTOL = 1e-12
+
+# Block Lanczos internals (modalsuper.eigensolver).
+
+#: The Ritz pairs are checked after every block once the basis is large
+#: enough, except right after a check that found the worst residual above
+#: this multiple of `tol` (convergence there was about tenfold per block, so
+#: the skipped check could not have passed).
+SKIP_CHECK_ABOVE = 1e4
+
+#: Cholesky QR repeats itself when the Gram matrix of the block is worse
+#: conditioned than this (one pass then leaves more than ~1e-14 of
+#: M-orthonormality error). Lanczos blocks on the horse: 2 to 1.6e3.
+CHOLQR_ONE_PASS_COND = 1e2
+
+#: A column gets a second full pass when the part the first full pass
+#: removed is larger than this fraction of what remains (M-norms).
+REPEAT_PASS_RATIO = 1.0
