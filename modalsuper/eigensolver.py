@@ -133,8 +133,10 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     seed : int, optional
         Seed of the random part of the starting block.
     start : ndarray, shape (n, k), optional
-        Fields to start from (``k <= block``; random columns fill the rest).
-        Smooth fields, rich in the low modes, save a few blocks.
+        Fields to start from (``k <= block``; random columns fill the rest),
+        e.g. approximations of the wanted modes; exact eigenvectors converge
+        in one block. (Quadratic polynomial fields saved no block on the
+        horse: the random start costs little.)
     progress : callable, optional
         Called with a message after each block.
 
@@ -187,7 +189,10 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         start = np.asarray(start, dtype=np.float64).reshape(n, -1)
         if start.shape[1] > b:
             raise ValueError(f"start has {start.shape[1]} columns, more than block={b}")
-        W[:, :start.shape[1]] = start / np.abs(start).max(axis=0)
+        scale = np.abs(start).max(axis=0)
+        if not (np.all(np.isfinite(start)) and np.all(scale > 0)):
+            raise ValueError("start must be finite and have no zero column")
+        W[:, :start.shape[1]] = start / scale
     W = project(W, passes=2)
     W, MW, _ = _cholesky_qr(W, np.asfortranarray(M @ W))
     Q[:, :b], MQ[:, :b] = W, MW
@@ -237,7 +242,6 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     order = np.argsort(lam)
     X = Q[:, :m] @ S[:, order]  # ordered before the product: no copy of the tall result
     t["ritz"] += clock() - t2
-    return lam[order], X, {"n_blocks": n_blocks, "block": b, "dim": m,
-                                     "max_residual": worst, "repeat_passes": n_repeat,
-                                     "max_loss": max_loss,
-                                     "timings_s": t}
+    stats = {"n_blocks": n_blocks, "block": b, "dim": m, "max_residual": worst,
+             "repeat_passes": n_repeat, "max_loss": max_loss, "timings_s": t}
+    return lam[order], X, stats

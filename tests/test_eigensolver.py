@@ -77,6 +77,8 @@ def test_start_fields():
     assert st["n_blocks"] < st_rand["n_blocks"]
     with pytest.raises(ValueError, match="start has 9 columns, more than block=8"):
         block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8, start=V[:, :9])
+    with pytest.raises(ValueError, match="start must be finite and have no zero column"):
+        block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8, start=np.zeros((400, 2)))
     with pytest.raises(LanczosBreakdown, match="rank deficient"):
         block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8,
                       start=np.column_stack([V[:, 5]] * 8))
