@@ -8,8 +8,8 @@ stepping). Backends, in the order tried by default (`PREFERENCE`):
     Intel MKL PARDISO through its C interface (``pypardiso`` installs and
     locates MKL; the extra ``fast`` on x86-64): supernodal LL' with METIS
     ordering, no iterative refinement. The fastest here at every size
-    measured, to factorise and to solve (1.9k to 92k unknowns, see
-    ``benchmarks/RESULTS_foundation.md`` section 5).
+    measured, to factorise and to solve (1.9k to 35k unknowns in
+    ``benchmarks/RESULTS_foundation.md`` section 5; 92k in section 4).
 ``"cholmod(cholespy)"``
     The CHOLMOD bundled in the ``cholespy`` wheel (the extra ``fast``; BSD-3
     wrapper): simplicial LL' with nested-dissection (METIS) ordering.
@@ -142,13 +142,33 @@ def _mkl_pardiso():
     return _MKL
 
 
+def _pardiso_call(pt, iparm, n, phase, data=None, ia=None, ja=None, b=None):
+    """One call of MKL's ``pardiso`` for a real SPD factor; returns (x, error)."""
+    pardiso, _, c = _mkl_pardiso()
+    i32 = c.c_int32
+    if b is None:  # phases without a right-hand side (-1: release) still want valid pointers
+        b = np.zeros((1, 1), order="F")
+    x = np.empty_like(b, order="F")
+    err = i32(0)
+
+    def ptr(a, t=i32):
+        return None if a is None else a.ctypes.data_as(c.POINTER(t))
+
+    pardiso(ptr(pt, c.c_int64), c.byref(i32(1)), c.byref(i32(1)), c.byref(i32(_Pardiso.MTYPE)),
+            c.byref(i32(phase)), c.byref(i32(n)), None if data is None else data.ctypes.data,
+            ptr(ia), ptr(ja), None, c.byref(i32(b.shape[1])), ptr(iparm), c.byref(i32(0)),
+            b.ctypes.data, x.ctypes.data, c.byref(err))
+    return x, err.value
+
+
 class _Pardiso:
     """One PARDISO Cholesky factor (mtype 2), released when garbage-collected.
 
     Settings (0-based ``iparm`` index, PARDISO's 1-based number in brackets):
     ``iparm[0] = 1`` (use the settings given), METIS nested dissection
-    ([2] = 2, PARDISO's default), no iterative refinement ([8] = 0: a
-    Cholesky solve is backward stable), zero-based indices ([35] = 1).
+    ([2] = 2; pardisoinit's default 3 is its OpenMP variant), no iterative
+    refinement ([8] = 0: a Cholesky solve is backward stable; pardisoinit's
+    default is 2), zero-based indices ([35] = 1).
     """
 
     MTYPE = 2  # real symmetric positive definite
@@ -156,7 +176,7 @@ class _Pardiso:
     def __init__(self, A):
         import weakref
 
-        pardiso, init, ctypes = _mkl_pardiso()
+        _, init, c = _mkl_pardiso()
         U = sp.triu(A, format="csr")
         U.sort_indices()
         if U.nnz >= 2 ** 31:
@@ -167,34 +187,22 @@ class _Pardiso:
         self.n = U.shape[0]
         self._pt = np.zeros(64, dtype=np.int64)
         self.iparm = np.zeros(64, dtype=np.int32)
-        self._c = ctypes
-        init(self._ptr(self._pt, 64), ctypes.byref(ctypes.c_int32(self.MTYPE)), self._ptr(self.iparm, 32))
+        init(self._pt.ctypes.data_as(c.POINTER(c.c_int64)), c.byref(c.c_int32(self.MTYPE)),
+             self.iparm.ctypes.data_as(c.POINTER(c.c_int32)))
         self.iparm[0] = 1
         self.iparm[1] = 2
         self.iparm[7] = 0
         self.iparm[34] = 1
         err = self._call(12, np.zeros((self.n, 1), order="F"))[1]
-        weakref.finalize(self, _pardiso_release, pardiso, self._pt, self.iparm, self.n, ctypes)
+        weakref.finalize(self, _pardiso_call, self._pt, self.iparm, self.n, -1)  # phase -1: free
         if err in _PARDISO_NOT_SPD:
             raise NotPositiveDefiniteError(
                 f"A is not positive definite (pardiso: {_PARDISO_NOT_SPD[err]}, error {err})")
         if err:
             raise RuntimeError(f"PARDISO factorisation failed with error {err}")
 
-    def _ptr(self, a, bits):
-        c = self._c
-        return a.ctypes.data_as(c.POINTER(c.c_int64 if bits == 64 else c.c_int32))
-
     def _call(self, phase, b):
-        pardiso, _, c = _mkl_pardiso()
-        x = np.empty_like(b, order="F")
-        err = c.c_int32(0)
-        i32 = c.c_int32
-        pardiso(self._ptr(self._pt, 64), c.byref(i32(1)), c.byref(i32(1)), c.byref(i32(self.MTYPE)),
-                c.byref(i32(phase)), c.byref(i32(self.n)), self._data.ctypes.data, self._ptr(self._ia, 32),
-                self._ptr(self._ja, 32), None, c.byref(i32(b.shape[1])), self._ptr(self.iparm, 32),
-                c.byref(i32(0)), b.ctypes.data, x.ctypes.data, c.byref(err))
-        return x, err.value
+        return _pardiso_call(self._pt, self.iparm, self.n, phase, self._data, self._ia, self._ja, b)
 
     def solve(self, b):
         x, err = self._call(33, np.asfortranarray(b))
@@ -206,17 +214,6 @@ class _Pardiso:
     def details(self):
         """``nnz_factor`` (entries of L) and ``refinement_steps`` of the last solve."""
         return {"nnz_factor": int(self.iparm[17]), "refinement_steps": int(self.iparm[6])}
-
-
-def _pardiso_release(pardiso, pt, iparm, n, c):
-    """Free PARDISO's memory for one factor (phase -1)."""
-    i32 = c.c_int32
-    err = i32(0)
-    dummy = np.zeros(1)
-    pardiso(pt.ctypes.data_as(c.POINTER(c.c_int64)), c.byref(i32(1)), c.byref(i32(1)),
-            c.byref(i32(_Pardiso.MTYPE)), c.byref(i32(-1)), c.byref(i32(n)), dummy.ctypes.data, None,
-            None, None, c.byref(i32(1)), iparm.ctypes.data_as(c.POINTER(i32)), c.byref(i32(0)),
-            dummy.ctypes.data, dummy.ctypes.data, c.byref(err))
 
 
 def _pardiso(A):
