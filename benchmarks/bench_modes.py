@@ -98,7 +98,8 @@ def main(argv=None) -> int:
                    "solver": basis.info["solver"], "threads": os.environ.get("MKL_NUM_THREADS", ""),
                    "assemble_s": round(t_asm, 3), "total_s": round(total, 3),
                    **{k + "_s": round(v, 3) for k, v in st.items()},
-                   "krylov_dim": bl.get("dim", ""), "skipped_passes": bl.get("skipped_passes", ""),
+                   "krylov_dim": bl.get("dim", ""), "n_blocks": bl.get("n_blocks", ""),
+                   "mass_product": bl.get("mass_product", ""),
                    "over_a_fifth": " ".join(over), "f1_hz": basis.freq[0], "f_last_hz": basis.freq[-1]}
             rows.append(row)
             print(f"h={h:<6} n_dofs={model.n_dofs:>7} {method:>6}: modes {total:6.2f} s "

@@ -8,23 +8,57 @@ solves (92k-DOF horse, PARDISO on one core: one solve 0.064 s, 12 together
 (P the M-orthogonal projector off H0) a block at a time, into preallocated
 column-major storage and with no restarts.
 
-Orthogonalisation, per block ``W = OP Q_j``: a local pass against the last
-two blocks (where the block Lanczos recurrence puts all of ``W`` in exact
-arithmetic), then a full M-orthogonalisation pass against every stored block
-(the re-orthogonalisation that keeps the basis orthonormal to rounding),
-repeated only for a column whose removed part is larger than what remains;
-then Cholesky QR (twice when the block is ill-conditioned). This is
-classical Gram-Schmidt applied twice ("twice is enough") with the first pass
-restricted to where the recurrence puts the mass, so one full pass is paid
-per block instead of two. Tried and dropped: skipping the full pass on
+Orthogonalisation comes in pairs of blocks. Step A: ``W = OP Q_j``, a local
+pass against ``Q_j`` and ``Q_{j-1}`` (where the block Lanczos recurrence puts
+all of ``W`` in exact arithmetic), Cholesky QR: a tentative block ``Qt``,
+orthonormal but still carrying rounding-level parts along the older blocks.
+Its product with M is exact and is step B's right-hand side: ``W = OP Qt``,
+a local pass against ``Qt`` and ``Q_j``, then one full M-orthogonalisation
+pass of ``[Qt, W]`` together against every stored block (classical
+Gram-Schmidt, repeated for a column whose removed part exceeds what remains:
+"twice is enough"), a local pass of ``W`` against the final ``Q_{j+1}``,
+and Cholesky QR (twice when ill-conditioned). The full pass reads the basis
+twice whatever the number of columns, and products of the tall basis with 16
+columns cost 1.3 times those with 8 (92k DOFs, 312 columns: 39 against 30
+ms), so the pair pays one pass for two blocks. Only Q is stored: the
+coefficients come from ``Q^T (M Z)``, a product with M of the block, which
+halves the memory and the pages touched.
+
+The relation ``OP Q = Q H`` for the final blocks: with ``c_a``, ``c_b`` the
+full pass's coefficients, ``Q_{j+1} = (Qt - Q c_a) R_n^{-1}`` (R_n the
+Cholesky factor of that difference; the identity, and ``M Qt`` standing for
+``M Q_{j+1}``, when ``|c_a| <= TENTATIVE_MASS_REUSE``), so
+``OP Q_j = Q (local_a + c_a R_a) + Q_{j+1} R_n R_a``; and since
+``OP Q_{<=j} = Q H[:, <=j]`` is already known, ``OP Q_{j+1} = (OP Qt - Q
+H[:, <=j] c_a) R_n^{-1}``, whose coefficients are the local, full and final
+local passes' minus ``H[:, <=j] c_a``. Convergence is checked after each
+block; after step A on ``H`` without the ``c_a R_a`` part (of the size of
+the loss of orthogonality), and confirmed with it before stopping.
+
+The price of the pair: OP acts on ``Qt`` before its full pass, so a defect
+of orthogonality is amplified twice by ``||OP|| / ||R||`` between passes
+instead of once. On the horse ``|c_a|`` stays at 1e-13; on a pencil with a
+cluster 1e4 times below the rest (``tests/test_eigensolver.py``) it grows
+five-fold per pair, so above `PAIR_LOSS_LIMIT` the solver stops with a
+`RuntimeError` (`modalsuper.modes` then falls back to ARPACK) rather than
+go on with a basis it cannot keep orthogonal. (The one-pass-per-block
+version went on there and returned eigenvectors with residuals of 3e-3.)
+
+Measured on the 92k-DOF horse, 100 modes, one core (one full pass per block
+before): orthogonalisation 3.0-3.4 s -> 2.4-2.5 s in the same 39 blocks;
+eigenvalues equal to 2e-13, worst ``|K phi - lambda M phi| / |K phi|``
+3.0e-10 against 2.6e-10. Tried and dropped: skipping the full pass on
 alternate blocks while the loss of orthogonality it measures stays small
 (0.9 s faster at 101k DOFs and Ritz values unchanged to 3e-13, but the basis
-only M-orthonormal to 2e-11 and the worst eigenvector residual
-``|K phi - lambda M phi| / |K phi|`` 4.7e-6 instead of 2.4e-10 on the 26k-DOF
-horse, where ARPACK gives 1.4e-10); keeping M Q for two blocks only (half
-the memory, but a second product with M per block: 24 % of the time at 101k
-against 23 %); a thick restart at dimension 200 (fewer columns to
-re-orthogonalise against, more blocks and restart products: slower in all).
+only M-orthonormal to 2e-11 and the worst eigenvector residual 4.7e-6
+instead of 2.4e-10 on the 26k-DOF horse, where ARPACK gives 1.4e-10);
+solving with every block's tentative version (the relation absorbs it, but
+the part along old blocks grows 100-1000 fold per block: a fresh pass every
+third block, slower); a thick restart at dimension 200 (more blocks and
+restart products: slower in all); numba kernels for ``Q^T W`` (2.5 times
+slower than OpenBLAS) and MKL's ``dgemm`` (slower than OpenBLAS here);
+basis memory without transparent huge pages (fresh pages cost the same in
+the loop: the VM's host faults them in).
 
 ``H = Q^T M OP Q`` comes from the orthogonalisation coefficients; its Ritz
 pairs (theta, s) give ``lambda = sigma + 1 / theta``, and the block Lanczos
@@ -40,7 +74,9 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.blas import dgemm as _gemm, dtrsm as _trsm
 
-from .tolerances import CHOLQR_ONE_PASS_COND, REPEAT_PASS_RATIO, SKIP_CHECK_ABOVE
+from .sparse_product import SparseProduct
+from .tolerances import (CHOLQR_ONE_PASS_COND, PAIR_LOSS_LIMIT, REPEAT_PASS_RATIO,
+                         SKIP_CHECK_ABOVE, TENTATIVE_MASS_REUSE)
 
 __all__ = ["block_lanczos", "LanczosBreakdown"]
 
@@ -74,38 +110,40 @@ def _cholesky_qr(W, MW):
     return W, MW, R
 
 
-def _orthogonalize(W, Q, MQ, M, m, b):
-    """M-orthogonalise the new block W against Q[:, :m], then M-orthonormalise it.
+def _local_pass(W, pairs):
+    """W -= sum_i Q_i (MQ_i^T W) for the (Q_i, M Q_i) given; returns (W, [coefficients])."""
+    cs = []
+    for Qi, MQi in pairs:
+        c = _gemm(1.0, MQi, W, trans_a=1)
+        W = _gemm(-1.0, Qi, c, beta=1.0, c=W, overwrite_c=1)
+        cs.append(c)
+    return W, cs
 
-    `W` is Fortran-ordered (n, b) and overwritten; ``MQ[:, :m]`` holds
-    ``M Q[:, :m]``. Returns (W, MW, C, R, n_repeat, loss) with ``W_in =
-    Q[:, :m] C + W_out R``; `n_repeat` counts the columns that needed a second
-    full pass, `loss` is the largest coefficient the full pass removed
-    relative to its column's M-norm: how far from M-orthogonal to the basis
-    the local pass had left the block.
+
+def _full_pass(Z, MZ, Q, m, mass):
+    """M-orthogonalise the columns of Z against Q[:, :m], in place.
+
+    `Z` is Fortran-ordered and `MZ` is ``M Z`` (of Z as given; it is not
+    updated). One classical Gram-Schmidt pass, ``Z -= Q (Q^T M Z)``, repeated
+    for a column whose removed part is larger than `REPEAT_PASS_RATIO` times
+    what remains ("twice is enough"; the repeat takes a fresh product with
+    M). Returns (Z, c, repeated, loss) with ``Z_in = Q[:, :m] c + Z_out``;
+    `repeated` flags the columns that took a second pass, `loss` is the
+    largest removed coefficient relative to its column's remaining M-norm.
     """
-    C = np.zeros((m, W.shape[1]))
-    lo = max(m - 2 * b, 0)
-    c = _gemm(1.0, MQ[:, lo:m], W, trans_a=1)  # local pass: the block recurrence's own terms
-    W = _gemm(-1.0, Q[:, lo:m], c, beta=1.0, c=W, overwrite_c=1)
-    C[lo:m] += c
-    c = _gemm(1.0, MQ[:, :m], W, trans_a=1)  # full pass: re-orthogonalisation
-    W = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=W, overwrite_c=1)
-    C += c
-    MW = np.asfortranarray(M @ W)  # the one sparse product per block
-    norm2 = np.einsum("ij,ij->j", W, MW)
-    loss = float(np.max(np.abs(c) / np.sqrt(norm2)))
-    again = np.sum(c * c, axis=0) > REPEAT_PASS_RATIO ** 2 * norm2
-    n_repeat = int(again.sum())
-    if n_repeat:
-        Wa = np.asfortranarray(W[:, again])
-        c = _gemm(1.0, MQ[:, :m], Wa, trans_a=1)
-        Wa = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=Wa, overwrite_c=1)
-        W[:, again] = Wa
-        C[:, again] += c
-        MW = np.asfortranarray(M @ W)
-    W, MW, R = _cholesky_qr(W, MW)
-    return W, MW, C, R, n_repeat, loss
+    c = _gemm(1.0, Q[:, :m], MZ, trans_a=1)
+    norm2 = np.einsum("ij,ij->j", Z, MZ)
+    Z = _gemm(-1.0, Q[:, :m], c, beta=1.0, c=Z, overwrite_c=1)
+    removed = np.sum(c * c, axis=0)
+    rest = np.maximum(norm2 - removed, np.finfo(float).tiny)
+    loss = float(np.max(np.abs(c) / np.sqrt(rest)))
+    repeated = removed > REPEAT_PASS_RATIO ** 2 * rest
+    if repeated.any():
+        Za = np.asfortranarray(Z[:, repeated])
+        c2 = _gemm(1.0, Q[:, :m], mass(Za), trans_a=1)
+        Z[:, repeated] = _gemm(-1.0, Q[:, :m], c2, beta=1.0, c=Za, overwrite_c=1)
+        c[:, repeated] += c2
+    return Z, c, repeated, loss
 
 
 def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-12,
@@ -128,8 +166,9 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     tol : float, optional
         Converged when every wanted pair has ``||OP y - theta y||_M / theta < tol``.
     max_dim : int, optional
-        Largest Krylov dimension (default ``8 n_wanted + 20 block``; only the
-        part of the storage in use is touched); `RuntimeError` beyond it.
+        Largest Krylov dimension (default ``8 n_wanted + 20 block``, at most
+        ``n - r - 2 block``; only the part of the storage in use is touched);
+        `RuntimeError` beyond it.
     seed : int, optional
         Seed of the random part of the starting block.
     start : ndarray, shape (n, k), optional
@@ -138,7 +177,7 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         in one block. (Quadratic polynomial fields saved no block on the
         horse: the random start costs little.)
     progress : callable, optional
-        Called with a message after each block.
+        Called with a message after each convergence check.
 
     Returns
     -------
@@ -147,12 +186,14 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     X : ndarray, shape (n, n_wanted)
         Ritz vectors (M-orthonormal).
     stats : dict
-        ``n_blocks`` (solves with a block), ``block``, ``dim``, ``max_residual``,
+        ``n_blocks`` (solves with a block), ``block``, ``dim`` (of the Krylov
+        space the Ritz pairs come from), ``max_residual``,
         ``repeat_passes`` (columns that needed a second full pass),
         ``max_loss`` (the largest loss of orthogonality a full pass found,
         relative to the column norms), ``timings_s``
-        (``solve``, ``orthogonalize`` with the storage of the basis, ``ritz``:
-        the projected eigenproblems and the Ritz vectors).
+        (``solve``, ``orthogonalize`` with the storage of the basis and the
+        products with M, ``ritz``: the projected eigenproblems and the Ritz
+        vectors), ``mass_product`` (the `SparseProduct` backend).
 
     Raises
     ------
@@ -163,12 +204,13 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     n = M.shape[0]
     b = int(block)
     r = 0 if deflate is None else deflate.shape[1]
-    if n_wanted < 1 or n_wanted > n - r - b:
-        raise ValueError(f"n_wanted must be between 1 and {n - r - b} for this problem, got {n_wanted}")
-    max_dim = int(min(max_dim or 8 * n_wanted + 20 * b, n - r - b))
+    if n_wanted < 1 or n_wanted > n - r - 2 * b:
+        raise ValueError(f"n_wanted must be between 1 and {n - r - 2 * b} for this problem, got {n_wanted}")
+    max_dim = int(min(max_dim or 8 * n_wanted + 20 * b, n - r - 2 * b))
+    mass = SparseProduct(M, block=b)
     if deflate is not None:
         deflate = np.asfortranarray(deflate, dtype=np.float64)
-        Mdef = np.asfortranarray(M @ deflate)
+        Mdef = mass(deflate)
 
     def project(W, passes=1):
         """W off H0 (Fortran order, in place). One pass in the iteration: OP
@@ -181,9 +223,10 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         return W
 
     # column-major: a block is contiguous, and pages are touched only as the basis grows
-    Q = np.empty((n, max_dim + b), order="F")
-    MQ = np.empty((n, max_dim + b), order="F")
-    H = np.zeros((max_dim + b, max_dim + b))
+    Q = np.empty((n, max_dim + 2 * b), order="F")
+    H = np.zeros((max_dim + 2 * b, max_dim + 2 * b))
+    Z = np.empty((n, 2 * b), order="F")  # the pair's work blocks, reused
+    MZ = np.empty((n, 2 * b), order="F")
     W = np.random.default_rng(seed).standard_normal((n, b))
     if start is not None:
         start = np.asarray(start, dtype=np.float64).reshape(n, -1)
@@ -194,54 +237,128 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
             raise ValueError("start must be finite and have no zero column")
         W[:, :start.shape[1]] = start / scale
     W = project(W, passes=2)
-    W, MW, _ = _cholesky_qr(W, np.asfortranarray(M @ W))
-    Q[:, :b], MQ[:, :b] = W, MW
-    m, n_blocks, worst, n_repeat = b, 0, np.inf, 0
+    W, MW, _ = _cholesky_qr(W, mass(W))
+    Q[:, :b] = W
+    MQ_prev, MQ_cur = None, MW  # M times the last two stored blocks: the local pass's partners
+    m, n_blocks, n_repeat = b, 0, 0
     max_loss = 0.0
-    check_next = True
+    eye = np.eye(b)
     t = {"solve": 0.0, "orthogonalize": 0.0, "ritz": 0.0}
     clock = time.perf_counter
+    state = {"check_next": True, "worst": np.inf, "clock": clock()}
+
+    def lap(key):
+        """Charge the time since the last lap to `key`."""
+        now = clock()
+        t[key] += now - state["clock"]
+        state["clock"] = now
+
+    def ritz_check(mc, R_last):
+        """Ritz pairs of H[:mc, :mc] (residual block R_last); True when every
+        wanted pair meets `tol`. After a check far from convergence the next
+        one is skipped."""
+        if mc < n_wanted:
+            return False
+        if not state["check_next"] and m + 2 * b <= max_dim:
+            state["check_next"] = True  # skipped this one: far from converged at the last check
+            return False
+        Hm = 0.5 * (H[:mc, :mc] + H[:mc, :mc].T)
+        theta, S = sla.eigh(Hm, subset_by_index=[mc - n_wanted, mc - 1], driver="evr",
+                            check_finite=False)
+        theta, S = theta[::-1], S[:, ::-1]  # largest theta first = lowest lambda
+        worst = float((np.linalg.norm(R_last @ S[mc - b:mc], axis=0) / np.abs(theta)).max())
+        state.update(theta=theta, S=S, worst=worst, mc=mc, check_next=worst < SKIP_CHECK_ABOVE * tol)
+        if progress is not None:
+            progress(f"block Lanczos: dimension {mc}, worst relative residual {worst:.1e}")
+        return worst < tol
+
     while True:
-        t0 = clock()
-        W = solve(MQ[:, m - b:m])
-        t1 = clock()
-        W = project(W)
+        # Q[:, :m] final; H complete up to column m - b; j = the block Q[:, m-b:m]
+        j0 = m - b
+        near = [(Q[:, j0:m], MQ_cur)] + ([(Q[:, j0 - b:j0], MQ_prev)] if MQ_prev is not None else [])
+        # step A: OP Q_j, local pass only -> the tentative block Qt (not yet off Q[:, :j0-b])
+        state["clock"] = clock()
+        W = solve(MQ_cur)
         n_blocks += 1
-        W, MW, C, R, rep, loss = _orthogonalize(W, Q, MQ, M, m, b)
-        n_repeat += rep
-        max_loss = max(max_loss, loss)
-        H[:m, m - b:m] = C
-        t2 = clock()
-        t["solve"] += t1 - t0
-        t["orthogonalize"] += t2 - t1
-        if m >= n_wanted and not check_next and m + b <= max_dim:
-            check_next = True  # skipped this one: far from converged at the last check
-        elif m >= n_wanted:
-            Hm = 0.5 * (H[:m, :m] + H[:m, :m].T)
-            theta, S = sla.eigh(Hm, subset_by_index=[m - n_wanted, m - 1], driver="evr",
-                                check_finite=False)
-            theta, S = theta[::-1], S[:, ::-1]  # largest theta first = lowest lambda
-            resid = np.linalg.norm(R @ S[m - b:m], axis=0) / np.abs(theta)
-            worst = float(resid.max())
-            t["ritz"] += clock() - t2
-            check_next = worst < SKIP_CHECK_ABOVE * tol
-            if progress is not None:
-                progress(f"block Lanczos: dimension {m}, worst relative residual {worst:.1e}")
-            if worst < tol:
+        lap("solve")
+        W, c_near = _local_pass(project(W), near)
+        Qt, MQt, R_a = _cholesky_qr(W, mass(W))
+        lap("orthogonalize")
+        # a check here too, on column j without its full-pass part (c_a R_a, at the
+        # loss of orthogonality); confirmed with that part before stopping
+        H[:m, j0:m] = 0.0
+        H[j0:m, j0:m] = c_near[0]
+        if len(c_near) > 1:
+            H[j0 - b:j0, j0:m] = c_near[1]
+        if ritz_check(m, R_a):
+            c_a = _gemm(1.0, Q[:, :m], MQt, trans_a=1)
+            H[:m, j0:m] += c_a @ R_a
+            if ritz_check(m, R_a):
+                lap("ritz")
                 break
-        if m + b > max_dim:
+        lap("ritz")
+        # step B: OP Qt, local pass, then one full pass for Qt and the new block together
+        W = solve(MQt)
+        n_blocks += 1
+        lap("solve")
+        W, (A_b, B_b) = _local_pass(project(W), [(Qt, MQt), near[0]])
+        Z[:, :b], Z[:, b:] = Qt, W
+        MZ[:, :b] = MQt
+        mass(W, out=MZ[:, b:])
+        Z, c, repeated, loss = _full_pass(Z, MZ, Q, m, mass)
+        n_repeat += int(repeated.sum())
+        max_loss = max(max_loss, loss)
+        c_a, c_b = c[:, :b], c[:, b:]
+        if np.abs(c_a).max() > PAIR_LOSS_LIMIT:
+            raise RuntimeError(
+                f"block Lanczos: the tentative block's loss of orthogonality reached "
+                f"{np.abs(c_a).max():.1e} (limit {PAIR_LOSS_LIMIT:g}) at dimension {m}; the "
+                "shift-invert spectrum is too stiff for paired blocks")
+        # Q_{j+1} = (Qt - Q c_a) R_n^-1, stored in place
+        Qn = Q[:, m:m + b]
+        Qn[...] = Z[:, :b]
+        if repeated[:b].any() or np.abs(c_a).max() > TENTATIVE_MASS_REUSE:
+            Qn, MQn, R_n = _cholesky_qr(Qn, mass(Qn))
+        else:  # M Qn = MQt - M Q c_a differs by |c_a| <= 1e-8 in M-norm; see the module notes
+            MQn, R_n = MQt, eye
+        Q2 = Q[:, m + b:m + 2 * b]
+        Q2[...] = Z[:, b:]
+        Q2, (e,) = _local_pass(Q2, [(Qn, MQn)])
+        Q2, MQ2, R_b = _cholesky_qr(Q2, mass(Q2))
+        for k, V in ((m, Qn), (m + b, Q2)):  # BLAS wrappers work in place on these views
+            if not np.shares_memory(V, Q):
+                Q[:, k:k + b] = V
+        # the block Lanczos relation OP Q = Q H for the final blocks (module notes)
+        H[:m, j0:m] = c_a @ R_a
+        H[j0:m, j0:m] += c_near[0]
+        if len(c_near) > 1:
+            H[j0 - b:j0, j0:m] += c_near[1]
+        H[m:m + b, j0:m] = R_n @ R_a
+        col = np.zeros((m + b, b))
+        col[:m] = c_b + c_a @ A_b
+        col[j0:m] += B_b
+        col[m:] = e + R_n @ A_b
+        col -= H[:m + b, :m] @ c_a
+        Rn_inv = sla.solve_triangular(R_n, eye)
+        H[:m + b, m:m + b] = col @ Rn_inv
+        H[m + b:m + 2 * b, m:m + b] = R_b @ Rn_inv
+        MQ_prev, MQ_cur = MQn, MQ2
+        m += 2 * b
+        lap("orthogonalize")
+        mc = m - b  # dimension with complete columns of H
+        done = ritz_check(mc, H[mc:m, mc - b:mc])
+        lap("ritz")
+        if done:
+            break
+        if m + 2 * b > max_dim:
             raise RuntimeError(f"block Lanczos did not converge within dimension {max_dim} "
-                               f"(worst relative residual {worst:.2e}, tol {tol:g})")
-        t2 = clock()
-        Q[:, m:m + b], MQ[:, m:m + b] = W, MW
-        H[m:m + b, m - b:m] = R
-        m += b
-        t["orthogonalize"] += clock() - t2
-    t2 = clock()
+                               f"(worst relative residual {state['worst']:.2e}, tol {tol:g})")
+    theta, S, worst, mc = state["theta"], state["S"], state["worst"], state["mc"]
     lam = sigma + 1.0 / theta
     order = np.argsort(lam)
-    X = Q[:, :m] @ S[:, order]  # ordered before the product: no copy of the tall result
-    t["ritz"] += clock() - t2
-    stats = {"n_blocks": n_blocks, "block": b, "dim": m, "max_residual": worst,
-             "repeat_passes": n_repeat, "max_loss": max_loss, "timings_s": t}
+    X = Q[:, :mc] @ S[:, order]  # ordered before the product: no copy of the tall result
+    lap("ritz")
+    stats = {"n_blocks": n_blocks, "block": b, "dim": mc, "max_residual": worst,
+             "repeat_passes": n_repeat, "max_loss": max_loss, "timings_s": t,
+             "mass_product": mass.backend}
     return lam[order], X, stats

@@ -108,3 +108,19 @@ CHOLQR_ONE_PASS_COND = 1e2
 #: A column gets a second full pass when the part the first full pass
 #: removed is larger than this fraction of what remains (M-norms).
 REPEAT_PASS_RATIO = 1.0
+
+#: The block Lanczos re-orthogonalises a tentative block (Qt) one solve after
+#: its M-product served as a right-hand side. When the full pass changed it
+#: by at most this much (M-norm of the removed part), ``M Qt`` stands for the
+#: product with the final block: the difference enters only through products
+#: with vectors already M-orthogonal to the basis, i.e. at this times the
+#: loss of orthogonality (~1e-13 on the horse), and the final block's M-norm
+#: differs from 1 by its square.
+TENTATIVE_MASS_REUSE = 1e-8
+
+#: The block Lanczos stops (RuntimeError; ModalBasis falls back to ARPACK)
+#: when a tentative block's loss of orthogonality exceeds this: the
+#: shift-invert spectrum is too stiff for paired blocks. Measured: 3e-13 on
+#: the horse; on a test pencil with a cluster 1e4 below the rest it grows
+#: five-fold per pair and passes 1e-6 long before any convergence.
+PAIR_LOSS_LIMIT = 1e-6

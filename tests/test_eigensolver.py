@@ -43,6 +43,41 @@ def _factor(K, M, sigma=-1.0):
     return lambda B: sla.cho_solve(lu, B)
 
 
+def test_stops_after_either_block_of_a_pair_and_the_tentative_mass_product_is_exact_enough(monkeypatch):
+    """Blocks come in pairs with one full pass for both; convergence is checked
+    after each. Here it comes after an odd number of blocks, i.e. after the first
+    step of a pair. Taking the exact product with M for every re-orthogonalised
+    tentative block instead of reusing M Qt (TENTATIVE_MASS_REUSE = 0) changes
+    nothing beyond rounding."""
+    import modalsuper.eigensolver as es
+
+    K, M, d, null = _pencil()
+    lam, X, st = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
+    assert st["n_blocks"] % 2 == 1 and st["dim"] == 8 * st["n_blocks"]
+    np.testing.assert_allclose(lam, d[3:23], rtol=1e-12)
+    np.testing.assert_allclose(X.T @ (M @ X), np.eye(20), atol=1e-12)
+    monkeypatch.setattr(es, "TENTATIVE_MASS_REUSE", 0.0)
+    lam0, X0, st0 = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
+    assert st0["n_blocks"] == st["n_blocks"]
+    np.testing.assert_allclose(lam0, lam, rtol=1e-13)
+    np.testing.assert_allclose(np.abs(np.sum(X0 * (M @ X), axis=0)), 1.0, atol=1e-10)
+
+
+def test_a_spectrum_too_stiff_for_paired_blocks_is_refused():
+    """A cluster 1e4 times below the rest of the shift-invert spectrum: OP acting
+    on the tentative block amplifies its defect of orthogonality, pair after
+    pair; the solver stops with a RuntimeError (ModalBasis then uses ARPACK)."""
+    rng = np.random.default_rng(1)
+    n = 400
+    d = np.sort(rng.uniform(1.0, 1e4, n))
+    d[:3], d[3:6] = 0.0, 1e-4
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    K, M = (Q * d) @ Q.T, sp.identity(n, format="csr")
+    with pytest.raises(RuntimeError, match="too stiff for paired blocks"):
+        block_lanczos(_factor(K, M, sigma=-1e-7), M, 20, sigma=-1e-7, deflate=Q[:, :3], block=8,
+                      max_dim=320)
+
+
 def test_eigenvectors_have_small_residuals_in_k():
     """Each Ritz pair satisfies K x = lambda M x to rounding (relative to |K x|), not
     only in the shift-invert norm the convergence test uses."""
@@ -74,7 +109,8 @@ def test_start_fields():
     w, V = sla.eigh(K, M.toarray())
     lam, _, st = block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8, start=V[:, 3:11])
     np.testing.assert_allclose(lam, d[3:11], rtol=1e-10)
-    assert st["n_blocks"] < st_rand["n_blocks"]
+    # one block: the check after the first block's own step, confirmed with its full pass
+    assert st["n_blocks"] == 1 and st_rand["n_blocks"] > 1
     with pytest.raises(ValueError, match="start has 9 columns, more than block=8"):
         block_lanczos(solve, M, 8, sigma=-1.0, deflate=null, block=8, start=V[:, :9])
     with pytest.raises(ValueError, match="start must be finite and have no zero column"):
@@ -86,7 +122,8 @@ def test_start_fields():
 
 def test_rejects_impossible_n_wanted():
     K, M, d, null = _pencil()
-    with pytest.raises(ValueError, match="n_wanted must be between 1 and 389 for this problem, got 390"):
+    # 400 unknowns, 3 deflated, two blocks of 8 beyond the wanted pairs
+    with pytest.raises(ValueError, match="n_wanted must be between 1 and 381 for this problem, got 390"):
         block_lanczos(_factor(K, M), M, 390, sigma=-1.0, deflate=null, block=8)
     with pytest.raises(ValueError, match="got 0"):
         block_lanczos(_factor(K, M), M, 0, sigma=-1.0, deflate=null, block=8)
@@ -102,17 +139,20 @@ def test_raises_when_the_dimension_is_too_small():
 
 def test_a_block_nearly_inside_the_basis_gets_a_second_full_pass():
     """When the full pass removes more than it leaves, classical Gram-Schmidt is
-    repeated for those columns ("twice is enough"), and the result is orthonormal."""
-    from modalsuper.eigensolver import _orthogonalize
+    repeated for those columns ("twice is enough"), and the result is orthogonal."""
+    from modalsuper.eigensolver import _full_pass
+    from modalsuper.sparse_product import SparseProduct
 
     n, b, m = 200, 4, 16
     rng = np.random.default_rng(7)
-    M = sp.identity(n, format="csr")
-    Q = np.asfortranarray(np.linalg.qr(rng.standard_normal((n, m + b)))[0])
-    W = np.asfortranarray(Q[:, :b] @ rng.standard_normal((b, b)) + 1e-6 * rng.standard_normal((n, b)))
-    W_in = W.copy()
-    Wo, MWo, C, R, n_repeat, loss = _orthogonalize(W, Q, Q.copy(order="F"), M, m, b)
-    assert n_repeat == b and loss > 1e3
-    assert np.abs(Q[:, :m].T @ Wo).max() < 1e-14
-    np.testing.assert_allclose(Wo.T @ Wo, np.eye(b), atol=1e-13)
-    np.testing.assert_allclose(Q[:, :m] @ C + Wo @ R, W_in, atol=1e-14)
+    M = sp.diags(rng.uniform(0.5, 2.0, n), format="csr")
+    Q = np.asfortranarray(np.linalg.qr(rng.standard_normal((n, m)))[0] / np.sqrt(M.diagonal())[:, None])
+    near = Q[:, :b] @ rng.standard_normal((b, b)) + 1e-6 * rng.standard_normal((n, b))
+    fresh = rng.standard_normal((n, b))
+    Z = np.asfortranarray(np.column_stack([near, fresh]))
+    Z_in = Z.copy()
+    Zo, c, repeated, loss = _full_pass(Z, M @ Z, Q, m, SparseProduct(M))
+    np.testing.assert_array_equal(repeated, [True] * b + [False] * b)
+    assert loss > 1e3
+    assert np.abs(Q.T @ (M @ Zo)).max() < 1e-14 * np.abs(Zo).max()
+    np.testing.assert_allclose(Q @ c + Zo, Z_in, atol=1e-14)
