@@ -37,12 +37,15 @@ the loss of orthogonality), and confirmed with it before stopping.
 
 The price of the pair: OP acts on ``Qt`` before its full pass, so a defect
 of orthogonality is amplified twice by ``||OP|| / ||R||`` between passes
-instead of once. On the horse ``|c_a|`` stays at 1e-13; on a pencil with a
-cluster 1e4 times below the rest (``tests/test_eigensolver.py``) it grows
-five-fold per pair, so above `PAIR_LOSS_LIMIT` the solver stops with a
-`RuntimeError` (`modalsuper.modes` then falls back to ARPACK) rather than
-go on with a basis it cannot keep orthogonal. (The one-pass-per-block
-version went on there and returned eigenvectors with residuals of 3e-3.)
+instead of once, and when ``Qt`` is far from ``Q_{j+1}`` the relation gives
+``OP Q_{j+1}`` only through a cancellation. On the horse ``|c_a|`` stays
+at 1e-13; on a pencil with a cluster 1e4 times below the rest
+(``tests/test_eigensolver.py``) it grows five-fold per pair, and starting
+from exact eigenvectors it is of order one at once. Past `PAIR_LOSS_LIMIT`
+the pair's second block is dropped (one solve lost) and the solver goes on
+one block at a time (``stats["unpaired_at"]``): on that pencil 39 solves
+and the eigenvalues of the one-pass-per-block version (3.4e-9 on the
+cluster), where staying paired failed to converge.
 
 Measured on the 92k-DOF horse, 100 modes, one core (one full pass per block
 before): orthogonalisation 3.0-3.4 s -> 2.4-2.5 s in the same 39 blocks;
@@ -190,7 +193,9 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         space the Ritz pairs come from), ``max_residual``,
         ``repeat_passes`` (columns that needed a second full pass),
         ``max_loss`` (the largest loss of orthogonality a full pass found,
-        relative to the column norms), ``timings_s``
+        relative to the column norms), ``unpaired_at`` (the dimension from
+        which blocks came one at a time, None when paired throughout),
+        ``timings_s``
         (``solve``, ``orthogonalize`` with the storage of the basis and the
         products with M, ``ritz``: the projected eigenproblems and the Ritz
         vectors), ``mass_product`` (the `SparseProduct` backend).
@@ -240,7 +245,7 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     W, MW, _ = _cholesky_qr(W, mass(W))
     Q[:, :b] = W
     MQ_prev, MQ_cur = None, MW  # M times the last two stored blocks: the local pass's partners
-    m, n_blocks, n_repeat = b, 0, 0
+    m, n_blocks, n_repeat, unpaired_at = b, 0, 0, None
     max_loss = 0.0
     eye = np.eye(b)
     t = {"solve": 0.0, "orthogonalize": 0.0, "ritz": 0.0}
@@ -293,47 +298,60 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         if ritz_check(m, R_a):
             c_a = _gemm(1.0, Q[:, :m], MQt, trans_a=1)
             H[:m, j0:m] += c_a @ R_a
+            # OP Q - Q H = (Qt - Q c_a) R_a, and |Qt - Q c_a|_M <= 1: R_a bounds the residuals
             if ritz_check(m, R_a):
                 lap("ritz")
                 break
         lap("ritz")
         # step B: OP Qt, local pass, then one full pass for Qt and the new block together
-        W = solve(MQt)
-        n_blocks += 1
-        lap("solve")
-        W, (A_b, B_b) = _local_pass(project(W), [(Qt, MQt), near[0]])
-        Z[:, :b], Z[:, b:] = Qt, W
-        MZ[:, :b] = MQt
-        mass(W, out=MZ[:, b:])
-        Z, c, repeated, loss = _full_pass(Z, MZ, Q, m, mass)
+        Z[:, :b], MZ[:, :b] = Qt, MQt
+        if unpaired_at is None:
+            W = solve(MQt)
+            n_blocks += 1
+            lap("solve")
+            W, (A_b, B_b) = _local_pass(project(W), [(Qt, MQt), near[0]])
+            Z[:, b:] = W
+            mass(W, out=MZ[:, b:])
+            Zp, c, repeated, loss = _full_pass(Z, MZ, Q, m, mass)
+        else:  # one block at a time from here: Qt's full pass alone
+            Zp, c, repeated, loss = _full_pass(Z[:, :b], MZ[:, :b], Q, m, mass)
         n_repeat += int(repeated.sum())
         max_loss = max(max_loss, loss)
         c_a, c_b = c[:, :b], c[:, b:]
-        if np.abs(c_a).max() > PAIR_LOSS_LIMIT:
-            raise RuntimeError(
-                f"block Lanczos: the tentative block's loss of orthogonality reached "
-                f"{np.abs(c_a).max():.1e} (limit {PAIR_LOSS_LIMIT:g}) at dimension {m}; the "
-                "shift-invert spectrum is too stiff for paired blocks")
         # Q_{j+1} = (Qt - Q c_a) R_n^-1, stored in place
         Qn = Q[:, m:m + b]
-        Qn[...] = Z[:, :b]
+        Qn[...] = Zp[:, :b]
         if repeated[:b].any() or np.abs(c_a).max() > TENTATIVE_MASS_REUSE:
             Qn, MQn, R_n = _cholesky_qr(Qn, mass(Qn))
         else:  # M Qn = MQt - M Q c_a differs by |c_a| <= 1e-8 in M-norm; see the module notes
             MQn, R_n = MQt, eye
-        Q2 = Q[:, m + b:m + 2 * b]
-        Q2[...] = Z[:, b:]
-        Q2, (e,) = _local_pass(Q2, [(Qn, MQn)])
-        Q2, MQ2, R_b = _cholesky_qr(Q2, mass(Q2))
-        for k, V in ((m, Qn), (m + b, Q2)):  # BLAS wrappers work in place on these views
-            if not np.shares_memory(V, Q):
-                Q[:, k:k + b] = V
-        # the block Lanczos relation OP Q = Q H for the final blocks (module notes)
+        if not np.shares_memory(Qn, Q):
+            Q[:, m:m + b] = Qn
         H[:m, j0:m] = c_a @ R_a
         H[j0:m, j0:m] += c_near[0]
         if len(c_near) > 1:
             H[j0 - b:j0, j0:m] += c_near[1]
         H[m:m + b, j0:m] = R_n @ R_a
+        if unpaired_at is None and np.abs(c_a).max() > PAIR_LOSS_LIMIT:
+            # Qt was far from the final block (a stiff spectrum amplifying rounding, or a
+            # near-invariant subspace): OP Qt would give OP Q_{j+1} only through a
+            # cancellation, so step B's block is dropped, and no more pairs are formed
+            unpaired_at = m
+        if unpaired_at is not None:
+            MQ_prev, MQ_cur = MQ_cur, MQn
+            m += b
+            lap("orthogonalize")
+            if m + b > max_dim:
+                raise RuntimeError(f"block Lanczos did not converge within dimension {max_dim} "
+                                   f"(worst relative residual {state['worst']:.2e}, tol {tol:g})")
+            continue
+        Q2 = Q[:, m + b:m + 2 * b]
+        Q2[...] = Zp[:, b:]
+        Q2, (e,) = _local_pass(Q2, [(Qn, MQn)])
+        Q2, MQ2, R_b = _cholesky_qr(Q2, mass(Q2))
+        if not np.shares_memory(Q2, Q):  # BLAS wrappers work in place on these views
+            Q[:, m + b:m + 2 * b] = Q2
+        # the block Lanczos relation OP Q = Q H for the final blocks (module notes)
         col = np.zeros((m + b, b))
         col[:m] = c_b + c_a @ A_b
         col[j0:m] += B_b
@@ -359,6 +377,7 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     X = Q[:, :mc] @ S[:, order]  # ordered before the product: no copy of the tall result
     lap("ritz")
     stats = {"n_blocks": n_blocks, "block": b, "dim": mc, "max_residual": worst,
-             "repeat_passes": n_repeat, "max_loss": max_loss, "timings_s": t,
+             "repeat_passes": n_repeat, "max_loss": max_loss, "unpaired_at": unpaired_at,
+             "timings_s": t,
              "mass_product": mass.backend}
     return lam[order], X, stats

@@ -118,9 +118,9 @@ REPEAT_PASS_RATIO = 1.0
 #: differs from 1 by its square.
 TENTATIVE_MASS_REUSE = 1e-8
 
-#: The block Lanczos stops (RuntimeError; ModalBasis falls back to ARPACK)
-#: when a tentative block's loss of orthogonality exceeds this: the
-#: shift-invert spectrum is too stiff for paired blocks. Measured: 3e-13 on
-#: the horse; on a test pencil with a cluster 1e4 below the rest it grows
-#: five-fold per pair and passes 1e-6 long before any convergence.
+#: Past this loss of orthogonality of a tentative block the block Lanczos
+#: stops pairing blocks (it drops the pair's second block and goes on one
+#: block at a time): OP Qt would give the next block's relation only through
+#: a cancellation. Measured: 3e-13 on the horse; on a test pencil with a
+#: cluster 1e4 below the rest it grows five-fold per pair.
 PAIR_LOSS_LIMIT = 1e-6

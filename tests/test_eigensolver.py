@@ -32,6 +32,7 @@ def test_matches_dense_eigh_with_deflation():
     np.testing.assert_allclose(X.T @ (M @ X), np.eye(20), atol=1e-10)
     np.testing.assert_allclose(null.T @ (M @ X), 0.0, atol=1e-10)
     assert stats["max_residual"] < 1e-12 and stats["dim"] % 8 == 0
+    assert stats["unpaired_at"] is None  # blocks in pairs all the way
     # the loss of orthogonality the local pass leaves, which the full pass removes, is small
     assert 0.0 < stats["max_loss"] < 1e-10
     assert set(stats["timings_s"]) == {"solve", "orthogonalize", "ritz"}
@@ -63,19 +64,46 @@ def test_stops_after_either_block_of_a_pair_and_the_tentative_mass_product_is_ex
     np.testing.assert_allclose(np.abs(np.sum(X0 * (M @ X), axis=0)), 1.0, atol=1e-10)
 
 
-def test_a_spectrum_too_stiff_for_paired_blocks_is_refused():
+def test_a_stiff_spectrum_or_an_invariant_start_goes_on_one_block_at_a_time():
     """A cluster 1e4 times below the rest of the shift-invert spectrum: OP acting
-    on the tentative block amplifies its defect of orthogonality, pair after
-    pair; the solver stops with a RuntimeError (ModalBasis then uses ARPACK)."""
+    on the tentative block amplifies its defect of orthogonality pair after pair;
+    past PAIR_LOSS_LIMIT the solver drops that pair's second block and goes on one
+    block at a time. Starting from exact eigenvectors (a near-invariant subspace)
+    does the same at once."""
     rng = np.random.default_rng(1)
     n = 400
     d = np.sort(rng.uniform(1.0, 1e4, n))
     d[:3], d[3:6] = 0.0, 1e-4
     Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
     K, M = (Q * d) @ Q.T, sp.identity(n, format="csr")
-    with pytest.raises(RuntimeError, match="too stiff for paired blocks"):
-        block_lanczos(_factor(K, M, sigma=-1e-7), M, 20, sigma=-1e-7, deflate=Q[:, :3], block=8,
-                      max_dim=320)
+    lam, X, st = block_lanczos(_factor(K, M, sigma=-1e-7), M, 20, sigma=-1e-7, deflate=Q[:, :3],
+                               block=8, max_dim=320)
+    assert st["unpaired_at"] is not None and st["unpaired_at"] < st["dim"]
+    assert st["n_blocks"] <= st["dim"] // 8 + 1  # at most the dropped block's solve is lost
+    np.testing.assert_allclose(lam, d[3:23], rtol=1e-8)  # the cluster: 3.4e-9, as without pairs
+    np.testing.assert_allclose(X.T @ X, np.eye(20), atol=1e-12)
+
+    K, M, d, null = _pencil()
+    w, V = sla.eigh(K, M.toarray())
+    lam, X, st = block_lanczos(_factor(K, M), M, 12, sigma=-1.0, deflate=null, block=8,
+                               start=V[:, 3:11])
+    assert st["unpaired_at"] == 8
+    np.testing.assert_allclose(lam, d[3:15], rtol=1e-12)
+    np.testing.assert_allclose(X.T @ (M @ X), np.eye(12), atol=1e-12)
+
+
+def test_same_pairs_with_scipy_products_where_mkl_is_missing(monkeypatch):
+    import modalsuper.sparse_product as spm
+
+    K, M, d, null = _pencil()
+    lam, X, st = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
+    monkeypatch.setattr(spm, "_LIB", [None])
+    lam_s, X_s, st_s = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8,
+                                     max_dim=320)
+    assert st_s["mass_product"] == "scipy"
+    np.testing.assert_allclose(lam_s, d[3:23], rtol=1e-12)
+    np.testing.assert_allclose(lam_s, lam, rtol=1e-13)
+    np.testing.assert_allclose(X_s.T @ (M @ X_s), np.eye(20), atol=1e-12)
 
 
 def test_eigenvectors_have_small_residuals_in_k():
