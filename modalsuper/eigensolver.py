@@ -291,10 +291,11 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
         lap("orthogonalize")
         # a check here too, on column j without its full-pass part (c_a R_a, at the
         # loss of orthogonality); confirmed with that part before stopping
-        H[:m, j0:m] = 0.0
-        H[j0:m, j0:m] = c_near[0]
+        local_j = np.zeros((m, b))
+        local_j[j0:m] = c_near[0]
         if len(c_near) > 1:
-            H[j0 - b:j0, j0:m] = c_near[1]
+            local_j[j0 - b:j0] = c_near[1]
+        H[:m, j0:m] = local_j
         if ritz_check(m, R_a):
             c_a = _gemm(1.0, Q[:, :m], MQt, trans_a=1)
             H[:m, j0:m] += c_a @ R_a
@@ -327,10 +328,7 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
             MQn, R_n = MQt, eye
         if not np.shares_memory(Qn, Q):
             Q[:, m:m + b] = Qn
-        H[:m, j0:m] = c_a @ R_a
-        H[j0:m, j0:m] += c_near[0]
-        if len(c_near) > 1:
-            H[j0 - b:j0, j0:m] += c_near[1]
+        H[:m, j0:m] = local_j + c_a @ R_a
         H[m:m + b, j0:m] = R_n @ R_a
         if unpaired_at is None and np.abs(c_a).max() > PAIR_LOSS_LIMIT:
             # Qt was far from the final block (a stiff spectrum amplifying rounding, or a
