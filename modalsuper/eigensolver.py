@@ -58,7 +58,7 @@ instead of 2.4e-10 on the 26k-DOF horse, where ARPACK gives 1.4e-10);
 solving with every block's tentative version (the relation absorbs it, but
 the part along old blocks grows 100-1000 fold per block: a fresh pass every
 third block, slower); a thick restart at dimension 200 (more blocks and
-restart products: slower in all); numba kernels for ``Q^T W`` (2.5 times
+restart products: slower in all); numba kernels for ``Q^T W`` (2.4-4 times
 slower than OpenBLAS) and MKL's ``dgemm`` (slower than OpenBLAS here);
 basis memory without transparent huge pages (fresh pages cost the same in
 the loop: the VM's host faults them in).
