@@ -40,7 +40,7 @@ of orthogonality is amplified twice by ``||OP|| / ||R||`` between passes
 instead of once, and when ``Qt`` is far from ``Q_{j+1}`` the relation gives
 ``OP Q_{j+1}`` only through a cancellation. On the horse ``|c_a|`` stays
 at 1e-13; on a pencil with a cluster 1e4 times below the rest
-(``tests/test_eigensolver.py``) it grows five-fold per pair, and starting
+(``tests/test_eigensolver.py``) it grows 3-30 fold per pair, and starting
 from exact eigenvectors it is of order one at once. Past `PAIR_LOSS_LIMIT`
 the pair's second block is dropped (one solve lost) and the solver goes on
 one block at a time (``stats["unpaired_at"]``): on that pencil 39 solves

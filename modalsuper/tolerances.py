@@ -122,5 +122,5 @@ TENTATIVE_MASS_REUSE = 1e-8
 #: stops pairing blocks (it drops the pair's second block and goes on one
 #: block at a time): OP Qt would give the next block's relation only through
 #: a cancellation. Measured: 3e-13 on the horse; on a test pencil with a
-#: cluster 1e4 below the rest it grows five-fold per pair.
+#: cluster 1e4 below the rest it grows 3-30 fold per pair (5e-11 to 6e-5 in 8 pairs).
 PAIR_LOSS_LIMIT = 1e-6
