@@ -48,7 +48,7 @@ and the eigenvalues of the one-pass-per-block version (3.4e-9 on the
 cluster), where staying paired failed to converge.
 
 Measured on the 92k-DOF horse, 100 modes, one core (one full pass per block
-before): orthogonalisation 3.0-3.4 s -> 2.3-2.8 s in the same 39 blocks;
+before): orthogonalisation 3.0-3.4 s -> 2.2-2.8 s in the same 39 blocks;
 eigenvalues equal to 2e-13, worst ``|K phi - lambda M phi| / |K phi|``
 3.0e-10 against 2.6e-10. Tried and dropped: skipping the full pass on
 alternate blocks while the loss of orthogonality it measures stays small
