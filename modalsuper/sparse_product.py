@@ -98,8 +98,9 @@ class SparseProduct:
             raise TypeError(f"A must be a scipy sparse matrix, got {type(A).__name__}")
         if backend not in (None, "mkl", "scipy"):
             raise ValueError(f"backend must be None, 'mkl' or 'scipy', got {backend!r}")
-        A = sp.csr_matrix(A, dtype=np.float64)
-        A.sort_indices()
+        A = sp.csr_matrix(A, dtype=np.float64)  # may share the caller's arrays:
+        if not A.has_sorted_indices:            # sort a copy, never the caller's matrix
+            A = A.sorted_indices()
         self.shape = A.shape
         self._A = A
         lib = _mkl_spblas() if backend != "scipy" else None

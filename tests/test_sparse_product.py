@@ -69,3 +69,20 @@ def test_without_mkl_the_scipy_backend_is_used(monkeypatch):
     assert SparseProduct(A).backend == "scipy"
     with pytest.raises(ValueError, match="backend='mkl' needs MKL"):
         SparseProduct(A, backend="mkl")
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_unsorted_matrix_is_used_as_given_and_left_untouched(backend):
+    A = _matrix()
+    # each row's entries in reverse column order
+    data, indices = A.data.copy(), A.indices.copy()
+    for i in range(A.shape[0]):
+        lo, hi = A.indptr[i], A.indptr[i + 1]
+        data[lo:hi], indices[lo:hi] = data[lo:hi][::-1], indices[lo:hi][::-1]
+    U = sp.csr_matrix((data, indices, A.indptr.copy()), shape=A.shape)
+    U.has_sorted_indices = False
+    before = U.indices.copy()
+    X = np.random.default_rng(2).standard_normal((300, 8))
+    np.testing.assert_allclose(SparseProduct(U, backend=backend)(X), A @ X, rtol=1e-13,
+                               atol=1e-13 * np.abs(A @ X).max())
+    np.testing.assert_array_equal(U.indices, before)
