@@ -10,9 +10,9 @@ Each size is a unit cube split into ``n**3`` hexahedra and ``6 n**3`` P2
 tetrahedra (``3 (2n+1)**3`` DOFs). Timed, after a warm-up outside the timed
 part (numba compilation, first skfem call):
 
-- ``numba``: `modalsuper.fem._assemble_numba`, K and M together, from the
+- ``numba``: `modalsuper.fem.model._assemble_numba`, K and M together, from the
   Body to both CSR matrices (pattern included); best of ``--repeat``;
-- ``skfem K`` / ``skfem M``: `modalsuper._assembly.assemble_skfem` for one
+- ``skfem K`` / ``skfem M``: `modalsuper.fem._assembly.assemble_skfem` for one
   matrix, on the same quadrature rules (degree 2 for K: 4 points; exact
   degree-4 mass: 27 points), including the DOF permutation; one run;
 - ``skfem K default`` (with ``--skfem-default``): scikit-fem as a user would
@@ -35,8 +35,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from _common import machine, write_csv  # noqa: E402
 
-from modalsuper import _assembly as asm
-from modalsuper import fem
+from modalsuper.fem import _assembly as asm
+from modalsuper.fem import model as fem
 from modalsuper.geometry.structured import box_mesh
 
 MAT = fem.Material(E=1.0e6, nu=0.3, rho=1000.0)

@@ -35,7 +35,7 @@ import time
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.linalg import available_backends, factorize_spd
 

@@ -12,8 +12,8 @@ sensors (18 observation rows) are recorded on a uniform grid of
 ``--samples-per-pulse`` samples per contact duration over ``--pulses``
 contact durations (the contact and the free vibration after it).
 
-Reference: the closed form (`modalsuper.response.modal_response`) with
-*all* modes of a dense eigen-solve (`modalsuper.direct.semi_discrete_basis`):
+Reference: the closed form (`modalsuper.response.modal.modal_response`) with
+*all* modes of a dense eigen-solve (`modalsuper.response.direct.semi_discrete_basis`):
 the exact solution of the semi-discrete system, so the mesh must be small
 (dense LAPACK on n_dofs^2). Error = relative L2 norm of the sensor
 velocities over the output grid, ``|y - y_ref|_2 / |y_ref|_2`` (the rigid
@@ -24,7 +24,7 @@ Runs, each timed once after a warm-up outside the timed part:
 
 - ``closed form`` with N elastic modes (``--n-modes``): ``setup`` =
   `ModalBasis.compute` (shift-invert Lanczos, the part a basis cache skips),
-  ``run`` = `modalsuper.response.observe` on the output grid;
+  ``run`` = `modalsuper.response.modal.observe` on the output grid;
 - ``newmark``, ``hht`` (rho_inf 0.9), ``generalized-alpha`` (rho_inf 0.8) with
   ``--decimations`` steps per output sample (two decades by default):
   ``setup`` = factorisation, ``run`` = the time loop;
@@ -83,12 +83,12 @@ def main(argv=None) -> int:
 
     import numpy as np
 
-    from modalsuper import direct as D
-    from modalsuper.fem import FEModel, Material
+    from modalsuper.response import direct as D
+    from modalsuper.fem.model import FEModel, Material
     from modalsuper.geometry.structured import box_mesh
     from modalsuper.loads import WallImpact
-    from modalsuper.modes import ModalBasis
-    from modalsuper.response import modal_response, observe
+    from modalsuper.modal.basis import ModalBasis
+    from modalsuper.response.modal import modal_response, observe
     from modalsuper.sensors import Sensor, SensorSet
 
     n = tuple(int(x) for x in args.n.split(","))

@@ -33,13 +33,13 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, os.path.dirname(__file__))
 from _common import machine, write_csv  # noqa: E402
 
-from modalsuper.constraints import RigidInsert  # noqa: E402
-from modalsuper.direct import integrate  # noqa: E402
-from modalsuper.fem import FEModel, Material  # noqa: E402
+from modalsuper.fem.constraints import RigidInsert  # noqa: E402
+from modalsuper.response.direct import integrate  # noqa: E402
+from modalsuper.fem.model import FEModel, Material  # noqa: E402
 from modalsuper.geometry.shapes import DEFAULT_INSERT_BOX, horse  # noqa: E402
 from modalsuper.loads import WallImpact  # noqa: E402
-from modalsuper.modes import ModalBasis  # noqa: E402
-from modalsuper.response import observe  # noqa: E402
+from modalsuper.modal.basis import ModalBasis  # noqa: E402
+from modalsuper.response.modal import observe  # noqa: E402
 from modalsuper.sensors import SensorSet, paper_sensors  # noqa: E402
 
 

@@ -48,9 +48,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 from _common import machine, write_csv  # noqa: E402
 
-from modalsuper.fem import FEModel, Material  # noqa: E402
+from modalsuper.fem.model import FEModel, Material  # noqa: E402
 from modalsuper.geometry.shapes import horse  # noqa: E402
-from modalsuper.modes import ModalBasis  # noqa: E402
+from modalsuper.modal.basis import ModalBasis  # noqa: E402
 
 #: Steps allowed to take more than a fifth of the total (the issue's rule).
 MAIN_STEPS = ("factorize", "solve")

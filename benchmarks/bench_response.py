@@ -1,4 +1,4 @@
-"""Fused observation path of `modalsuper.response.observe`: cost per mode-sample.
+"""Fused observation path of `modalsuper.response.modal.observe`: cost per mode-sample.
 
 Usage::
 
@@ -65,11 +65,11 @@ def main(argv=None) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", str(args.blas_threads))
     import numpy as np
 
-    import modalsuper.response as R
-    from modalsuper.fem import FEModel, Material
+    import modalsuper.response.modal as R
+    from modalsuper.fem.model import FEModel, Material
     from modalsuper.geometry.structured import box_mesh
     from modalsuper.loads import WallImpact
-    from modalsuper.modes import ModalBasis
+    from modalsuper.modal.basis import ModalBasis
     from modalsuper.sensors import Sensor, SensorSet
 
     mat = Material(E=2.0e9, nu=0.3, rho=1000.0)
@@ -89,7 +89,7 @@ def main(argv=None) -> int:
             basis = ModalBasis.compute(model, n_modes=args.n_modes)
             print(f"# {size}: {args.n_modes} modes in {time.perf_counter() - t0:.1f} s")
         else:
-            from modalsuper.modes import rigid_basis
+            from modalsuper.modal.basis import rigid_basis
 
             phi0, labels = rigid_basis(model)
             omega = 2 * np.pi * np.sort(rng.uniform(20.0, 5000.0, args.n_modes))

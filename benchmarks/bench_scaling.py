@@ -26,8 +26,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _common import machine, write_csv  # noqa: E402
 
 from modalsuper.loads import HalfSine, Load  # noqa: E402
-from modalsuper.modes import ModalBasis  # noqa: E402
-from modalsuper.response import observe  # noqa: E402
+from modalsuper.modal.basis import ModalBasis  # noqa: E402
+from modalsuper.response.modal import observe  # noqa: E402
 
 N_DOFS = 3000
 BASE = {"n_modes": 200, "n_t": 65536, "n_obs": 18}

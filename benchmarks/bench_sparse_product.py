@@ -5,7 +5,7 @@ Usage::
     python benchmarks/bench_sparse_product.py                 # h = 0.05 (~92k DOFs), blocks of 8
     python benchmarks/bench_sparse_product.py --h 0.15 0.05 --block 1 8 16
 
-For each mesh and block width: `modalsuper.sparse_product.SparseProduct`
+For each mesh and block width: `modalsuper.modal._sparse_product.SparseProduct`
 with the MKL backend and with the scipy backend (``A @ X`` on scipy's CSR
 kernel), Fortran-ordered blocks in and out as the block Lanczos uses them,
 timed alternately in the same run (best of `--repeat` rounds of `--calls`
@@ -32,9 +32,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 from _common import machine, write_csv  # noqa: E402
 
-from modalsuper.fem import FEModel, Material  # noqa: E402
+from modalsuper.fem.model import FEModel, Material  # noqa: E402
 from modalsuper.geometry.shapes import horse  # noqa: E402
-from modalsuper.sparse_product import SparseProduct  # noqa: E402
+from modalsuper.modal._sparse_product import SparseProduct  # noqa: E402
 
 
 def best_time(f, X, calls, repeat) -> float:

@@ -15,7 +15,7 @@ import csv
 import os
 import sys
 
-from modalsuper.plot import save_figure
+from modalsuper.report.plot import save_figure
 
 
 def _pareto(points):

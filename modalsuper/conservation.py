@@ -46,9 +46,9 @@ from typing import Tuple
 import numpy as np
 
 from . import tolerances as tol
-from .constraints import MOTIONS
+from .fem.constraints import MOTIONS
 from .loads import Load
-from .response import modal_response
+from .response.modal import modal_response
 
 __all__ = [
     "kinetic_energy", "strain_energy", "total_energy", "linear_momentum", "angular_momentum",
@@ -129,7 +129,7 @@ def strain_energy(model, u, phi0=None):
     """
     u = _field(model, u, "u")
     if phi0 is None:
-        from .modes import rigid_basis
+        from .modal.basis import rigid_basis
         phi0 = rigid_basis(model)[0]
     phi0 = np.asarray(phi0, dtype=np.float64)
     if phi0.ndim != 2 or phi0.shape[0] != model.n_dofs:
@@ -186,7 +186,7 @@ def linear_momentum(model, v):
     --------
     >>> import numpy as np
     >>> from modalsuper.conservation import linear_momentum
-    >>> from modalsuper.fem import FEModel, Material
+    >>> from modalsuper.fem.model import FEModel, Material
     >>> from modalsuper.geometry.structured import box_mesh
     >>> model = FEModel.from_body(box_mesh(1.0, 0.5, 0.5, n=2, order=2),
     ...                           Material(E=1e6, nu=0.3, rho=1000.0))
@@ -698,11 +698,11 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     --------
     >>> import numpy as np
     >>> from modalsuper.conservation import balance
-    >>> from modalsuper.fem import FEModel, Material
+    >>> from modalsuper.fem.model import FEModel, Material
     >>> from modalsuper.geometry.structured import box_mesh
     >>> from modalsuper.loads import WallImpact
-    >>> from modalsuper.modes import ModalBasis
-    >>> from modalsuper.response import modal_response
+    >>> from modalsuper.modal.basis import ModalBasis
+    >>> from modalsuper.response.modal import modal_response
     >>> body = box_mesh(1.0, 0.3, 0.3, n=(4, 1, 1), order=2)
     >>> body = body.with_node_sets(wall_patch=np.flatnonzero(body.points[:, 0] == 0))
     >>> model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))

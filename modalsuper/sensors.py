@@ -5,7 +5,7 @@ records one quantity: displacement (m), velocity (m/s) or acceleration
 (m/s²), all three components x, y, z. `SensorSet.from_body` locates the
 sensors once and builds the observation matrix ``C`` (3 n_sensors × n_dofs,
 CSR): row ``3 i + c`` is component ``c`` of sensor ``i``, the shape functions
-of the cell containing it (`modalsuper.locate.interpolation_matrix`).
+of the cell containing it (`modalsuper.geometry.locate.interpolation_matrix`).
 ``C`` maps nodal displacements to sensor displacements; the same rows map
 nodal velocities and accelerations to the sensor's. The response engine
 consumes ``SensorSet.modal_rows(phi) = C @ phi``.
@@ -43,7 +43,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from .geometry.body import Body
-from .locate import LOCATE_TOL, interpolation_matrix_from, locate_points
+from .conventions import UNITS as _UNITS
+from .geometry.locate import LOCATE_TOL, interpolation_matrix_from, locate_points
 
 __all__ = [
     "Sensor",
@@ -57,13 +58,13 @@ __all__ = [
 ]
 
 #: Quantities a sensor can record, in the order of differentiation.
-QUANTITIES = ("displacement", "velocity", "acceleration")
+from .conventions import QUANTITIES  # noqa: E402  (re-exported)
 
 #: SI unit of each quantity.
-UNITS = MappingProxyType({"displacement": "m", "velocity": "m/s", "acceleration": "m/s^2"})
+UNITS = MappingProxyType(_UNITS)
 
 #: Component labels (axis 1 of `Signals.values`).
-COMPONENTS = ("x", "y", "z")
+from .conventions import COMPONENTS  # noqa: E402  (re-exported)
 
 #: The paper's six velocity sensors, each on the horse landmark of the same name.
 PAPER_SENSOR_SITES = ("left_foreleg", "left_hindleg", "nose", "left_ear", "tail", "belly")
@@ -244,7 +245,7 @@ class SensorSet:
         sensors : sequence of Sensor
             At least one; names must be unique.
         tol : float, optional
-            Inside tolerance of `modalsuper.locate.locate_points`.
+            Inside tolerance of `modalsuper.geometry.locate.locate_points`.
 
         Returns
         -------
@@ -257,7 +258,7 @@ class SensorSet:
         ValueError
             No sensors, duplicate names, or an unknown landmark (the message
             lists the body's landmarks).
-        modalsuper.locate.OutsideBodyError
+        modalsuper.geometry.locate.OutsideBodyError
             A sensor lies outside the body (named, with its distance to the
             surface in m).
 

@@ -42,7 +42,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 import scipy.signal as sig
 
-from .response import ModalResponse, _modal_rows, _select, observe
+from .response.modal import ModalResponse, _modal_rows, _select, observe
 
 __all__ = [
     "AliasWarning", "WindowInfo", "window_info", "amplitude_spectrum", "alias_frequency",
@@ -301,7 +301,7 @@ def elastic_signals(basis, load, sensor_set, t0, dt, n_t, quantity=None, *, v0=N
     """Sensor signals with the rigid-body (H0) part removed exactly.
 
     The free body's motion is ``u = phi0 q0(t) + phi q(t)``; the rows
-    ``C phi0`` are dropped (`modalsuper.response.observe` with
+    ``C phi0`` are dropped (`modalsuper.response.modal.observe` with
     ``rigid=False``), so what remains is the elastic part, with no filter and
     no detrending. After the pulse it is a sum of sinusoids, one per mode:
     zero mean and no drift, up to the finite-record term ``|mean| <= sum_i
@@ -322,7 +322,7 @@ def elastic_signals(basis, load, sensor_set, t0, dt, n_t, quantity=None, *, v0=N
     quantity : {"displacement", "velocity", "acceleration"}, optional
         Must be the sensors' quantity (default: theirs).
     v0, u0, model, modes
-        As in `modalsuper.response.observe`.
+        As in `modalsuper.response.modal.observe`.
     **observe_options
         Further keywords of `observe` (``anchor_every``, ``chunk``,
         ``projection``, ``q_init``, ``qd_init``, ``max_error``).
@@ -780,7 +780,7 @@ def line_spectrum(basis, response_or_coords, sensor_rows, t_after=None, *,
     ----------
     basis : ModalBasis
     response_or_coords : ModalResponse or (q, qd)
-        A `modalsuper.response.ModalResponse` with ``q`` and ``qd`` (its
+        A `modalsuper.response.modal.ModalResponse` with ``q`` and ``qd`` (its
         first sample at or after `t_after` is used; its modes are the
         response's), or modal coordinates ``(q, qd)`` at one time after the
         pulse for all modes of the basis: shape (n_modes,) or (n_rigid +

@@ -35,7 +35,7 @@ KERNEL_RTOL = 1e-13
 FAST_PATH_RTOL = 1e-12
 
 #: A scene skips an elastic mode whose estimated peak contribution to every
-#: sensor is at most SKIP_RTOL times the largest mode's (see modalsuper.run).
+#: sensor is at most SKIP_RTOL times the largest mode's (see modalsuper.workflows.run).
 SKIP_RTOL = 1e-12
 
 #: Conservation balance (`modalsuper.conservation.balance`): after the pulse
@@ -66,7 +66,7 @@ PROGRESS_EVERY_SOLVES = 100
 ORTHO_ONE_PASS = 1e-8
 
 #: ModalBasis.compute(method="auto") uses the block Lanczos of
-#: modalsuper.eigensolver from this many free unknowns on (ARPACK below and as
+#: modalsuper.modal.lanczos from this many free unknowns on (ARPACK below and as
 #: fallback). With PARDISO on one core, blocks of 8, it was faster at every
 #: size measured (block against ARPACK): 50 modes at 1.9k DOFs 0.19 / 0.35 s;
 #: 100 modes at 10.7k 2.4 / 3.0 s, 26k horse 2.2 / 4.0 s, 35k horse 3.1 /
@@ -92,7 +92,7 @@ BLOCK_LANCZOS_SIZE = 8
 #: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.
 BLOCK_LANCZOS_RTOL = 1e-12
 
-# Block Lanczos internals (modalsuper.eigensolver).
+# Block Lanczos internals (modalsuper.modal.lanczos).
 
 #: The Ritz pairs are checked after every block once the basis is large
 #: enough, except right after a check that found the worst residual above

@@ -1,7 +1,7 @@
 """Slow, obviously right references for the response kernels (STUMPY style).
 
 Everything here is written for clarity, not speed: scalar loops, mpmath at
-high precision, no shared code with `modalsuper._kernels`.
+high precision, no shared code with `modalsuper.response._kernels`.
 
 - `pl_value`: the piecewise-linear force, right-continuous, zero outside.
 - `duhamel_mp`: q, q', q'' of ``q'' + w^2 q = p g(t)``, ``q(0) = q0,

@@ -4,9 +4,9 @@ import h5py
 import numpy as np
 import pytest
 
-from modalsuper.basis_cache import CacheWarning, basis_key, get_basis
+from modalsuper.modal.cache import CacheWarning, basis_key, get_basis
 from modalsuper.cache import cache_dir, content_hash
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 
 

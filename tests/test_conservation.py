@@ -13,12 +13,12 @@ import pytest
 
 from modalsuper import conservation as cons
 from modalsuper import tolerances as tol
-from modalsuper.constraints import RigidInsert
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.constraints import RigidInsert
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh, cells_in_box
 from modalsuper.loads import HalfSine, Load, PointForce, Triangle, WallImpact
-from modalsuper.modes import ModalBasis
-from modalsuper.response import modal_response
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.response.modal import modal_response
 
 MAT = Material(E=1.0e6, nu=0.3, rho=1000.0)
 L, B, C = 1.0, 0.4, 0.3
@@ -123,8 +123,11 @@ def test_modal_routes_equal_nodal_routes(free):
     G = cons.momentum_coefficients(model, basis)
     assert G.shape == (6, 6 + N_MODES)
     assert np.abs(G[:, 6:]).max() <= 1e-12 * np.abs(G[:, :6]).max()
-    np.testing.assert_array_equal(cons.momentum_coefficients(model, basis, modes=[3, 1]),
-                                  G[:, [0, 1, 2, 3, 4, 5, 8, 6]])
+    # the selected columns, in the order asked (equal to rounding: BLAS may block a column
+    # subset differently from the whole)
+    np.testing.assert_allclose(cons.momentum_coefficients(model, basis, modes=[3, 1]),
+                               G[:, [0, 1, 2, 3, 4, 5, 8, 6]], rtol=0,
+                               atol=1e-13 * np.abs(G).max())
 
 
 def test_applied_impulse_and_moment_of_a_point_force(free):

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from modalsuper.constraints import MOTIONS, RigidInsert
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.constraints import MOTIONS, RigidInsert
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh, cells_in_box
 
 MAT = Material(E=1.0e6, nu=0.3, rho=1000.0)

@@ -1,8 +1,8 @@
-"""Direct time integration (`modalsuper.direct`) against the exact semi-discrete solution.
+"""Direct time integration (`modalsuper.response.direct`) against the exact semi-discrete solution.
 
 The oracle chain:
 
-1. the closed form of `modalsuper.response` with *all* modes of a dense
+1. the closed form of `modalsuper.response.modal` with *all* modes of a dense
    eigen-solve is checked against the matrix exponential of the
    semi-discrete ODE (augmented with the linear force of each segment) on a
    tiny model, to 1e-10;
@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from modalsuper import direct as D
-from modalsuper.constraints import RigidInsert
-from modalsuper.fem import FEModel, Material
+from modalsuper.response import direct as D
+from modalsuper.fem.constraints import RigidInsert
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh, cells_in_box
 from modalsuper.loads import Haversine, Load, PointForce, Rectangle, Tabulated, WallImpact
-from modalsuper.modes import ModalBasis
-from modalsuper.response import modal_response
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.response.modal import modal_response
 from modalsuper.sensors import Sensor, SensorSet
 
 MAT = Material(E=1.0e7, nu=0.3, rho=1000.0)
@@ -523,7 +523,7 @@ def test_docstring_examples_run_and_document_every_parameter():
 def test_terminal_progress_draws_only_on_a_terminal():
     import io
 
-    from modalsuper.direct import terminal_progress
+    from modalsuper.response.direct import terminal_progress
 
     class Tty(io.StringIO):
         def isatty(self):

@@ -5,7 +5,7 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from modalsuper.eigensolver import LanczosBreakdown, block_lanczos
+from modalsuper.modal.lanczos import LanczosBreakdown, block_lanczos
 
 
 def _pencil(n=400, seed=1):
@@ -50,7 +50,7 @@ def test_stops_after_either_block_of_a_pair_and_the_tentative_mass_product_is_ex
     step of a pair. Taking the exact product with M for every re-orthogonalised
     tentative block instead of reusing M Qt (TENTATIVE_MASS_REUSE = 0) changes
     nothing beyond rounding."""
-    import modalsuper.eigensolver as es
+    import modalsuper.modal.lanczos as es
 
     K, M, d, null = _pencil()
     lam, X, st = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
@@ -93,7 +93,7 @@ def test_a_stiff_spectrum_or_an_invariant_start_goes_on_one_block_at_a_time():
 
 
 def test_same_pairs_with_scipy_products_where_mkl_is_missing(monkeypatch):
-    import modalsuper.sparse_product as spm
+    import modalsuper.modal._sparse_product as spm
 
     K, M, d, null = _pencil()
     lam, X, st = block_lanczos(_factor(K, M), M, 20, sigma=-1.0, deflate=null, block=8, max_dim=320)
@@ -168,8 +168,8 @@ def test_raises_when_the_dimension_is_too_small():
 def test_a_block_nearly_inside_the_basis_gets_a_second_full_pass():
     """When the full pass removes more than it leaves, classical Gram-Schmidt is
     repeated for those columns ("twice is enough"), and the result is orthogonal."""
-    from modalsuper.eigensolver import _full_pass
-    from modalsuper.sparse_product import SparseProduct
+    from modalsuper.modal.lanczos import _full_pass
+    from modalsuper.modal._sparse_product import SparseProduct
 
     n, b, m = 200, 4, 16
     rng = np.random.default_rng(7)

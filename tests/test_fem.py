@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from modalsuper import _assembly as asm
-from modalsuper.fem import FEModel, LockingWarning, Material, curved_cells
+from modalsuper.fem import _assembly as asm
+from modalsuper.fem.model import FEModel, LockingWarning, Material, curved_cells
 from modalsuper.geometry.body import Body
 from modalsuper.geometry.structured import box_mesh, cells_in_box
 

@@ -1,4 +1,4 @@
-"""Oracle tests of the response kernels (`modalsuper._kernels`).
+"""Oracle tests of the response kernels (`modalsuper.response._kernels`).
 
 The reference is `tests.naive.duhamel_mp`: the closed-form Duhamel integral
 written with complex exponentials, evaluated with mpmath at 100 digits from
@@ -15,7 +15,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from modalsuper import _kernels as K
+from modalsuper.response import _kernels as K
 from modalsuper import tolerances as tol
 
 from . import naive

@@ -7,8 +7,8 @@ must show the multiplicities 2l + 1 of the sphere.
 import numpy as np
 import pytest
 
-from modalsuper.fem import FEModel, Material
-from modalsuper.modes import ModalBasis
+from modalsuper.fem.model import FEModel, Material
+from modalsuper.modal.basis import ModalBasis
 
 from .oracles.lamb import expand, lamb_frequencies
 

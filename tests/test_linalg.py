@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.linalg import (BACKEND_NAMES, NotPositiveDefiniteError, available_backends,
                                factorize_spd)

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import quad
 
 from modalsuper import tolerances as tol
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.body import Body
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.loads import (SHAPES, HalfSine, Haversine, Hertz, Load, NodeSetForce,
@@ -134,7 +134,7 @@ def test_point_force_is_consistent(order):
 
 
 def test_point_force_is_the_transpose_of_the_interpolation_rows():
-    from modalsuper.locate import interpolation_matrix
+    from modalsuper.geometry.locate import interpolation_matrix
 
     body = _curved_box()
     x = np.array([0.41, 0.33, 0.12])

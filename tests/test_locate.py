@@ -8,7 +8,7 @@ import pytest
 
 from modalsuper.geometry import Body, box_mesh
 from modalsuper.geometry.body import TET10_EDGES
-from modalsuper.locate import (
+from modalsuper.geometry.locate import (
     LOCATE_TOL,
     OutsideBodyError,
     boundary_triangles,
@@ -17,7 +17,7 @@ from modalsuper.locate import (
     locate_points,
     surface_distance,
 )
-from modalsuper.shape_functions import shape
+from modalsuper.geometry.shape_functions import shape
 
 L, B, C = 1.0, 0.6, 0.4
 ORIGIN = np.array([10.0, -3.0, 2.0])  # off the origin: Newton must work in local coordinates
@@ -283,8 +283,8 @@ def test_thousand_points_in_a_100k_cell_mesh_under_a_second():
 
 @pytest.mark.parametrize("order", [1, 2])
 def test_kernel_map_and_jacobian_match_shape_functions(order):
-    from modalsuper.locate import _map_and_jacobian
-    from modalsuper.shape_functions import dshape
+    from modalsuper.geometry.locate import _map_and_jacobian
+    from modalsuper.geometry.shape_functions import dshape
 
     rng = np.random.default_rng(9)
     P = rng.standard_normal((4 if order == 1 else 10, 3))

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from modalsuper.constraints import RigidInsert
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.constraints import RigidInsert
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry import Body
 from modalsuper.geometry.structured import box_mesh
-from modalsuper.modes import ModalBasis, ModalError, effective_mass
+from modalsuper.modal.basis import ModalBasis, ModalError, effective_mass
 
 RUBBER = Material(E=1.0e6, nu=0.3, rho=1000.0)
 
@@ -173,7 +173,7 @@ def test_block_lanczos_on_the_constrained_model():
 def test_m_orthonormalize_one_and_two_passes(bar_model):
     """Far-from-orthonormal input takes the second pass; either way the result is
     M-orthonormal, M-orthogonal to `against` and spans the same space off it."""
-    from modalsuper.modes import _m_orthonormalize, rigid_basis
+    from modalsuper.modal.basis import _m_orthonormalize, rigid_basis
 
     M = bar_model.M
     phi0, _ = rigid_basis(bar_model)

@@ -1,4 +1,4 @@
-"""Tests of `modalsuper.plot`: the artists each figure holds, saving, lazy import."""
+"""Tests of `modalsuper.report.plot`: the artists each figure holds, saving, lazy import."""
 
 import doctest
 import subprocess
@@ -12,8 +12,8 @@ mpl = pytest.importorskip("matplotlib", reason="matplotlib (extra 'plot') is not
 from matplotlib.colors import to_rgba  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-import modalsuper.plot as P  # noqa: E402
-from modalsuper.plot import (plot_conservation, plot_frequency_table,  # noqa: E402
+import modalsuper.report.plot as P  # noqa: E402
+from modalsuper.report.plot import (plot_conservation, plot_frequency_table,  # noqa: E402
                              plot_signals, plot_spectrum, save_figure)
 from modalsuper.sensors import Signals  # noqa: E402
 
@@ -43,7 +43,7 @@ def _x_range(patch):
 # -- lazy import --------------------------------------------------------------------
 def test_import_does_not_import_matplotlib():
     out = subprocess.run(
-        [sys.executable, "-c", "import modalsuper.plot, sys; print('matplotlib' in sys.modules)"],
+        [sys.executable, "-c", "import modalsuper.report.plot, sys; print('matplotlib' in sys.modules)"],
         capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 

@@ -1,4 +1,4 @@
-"""Tests of `modalsuper.response`: an ODE oracle, invariants on a mesh, the wall impact."""
+"""Tests of `modalsuper.response.modal`: an ODE oracle, invariants on a mesh, the wall impact."""
 
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
 from modalsuper import tolerances as tol
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.loads import (HalfSine, Load, PatchTraction, PointForce, Rectangle, Tabulated,
                               WallImpact)
-from modalsuper.modes import ModalBasis
-from modalsuper.response import ModalResponse, modal_response, observe
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.response.modal import ModalResponse, modal_response, observe
 
 MAT = Material(E=1e7, nu=0.3, rho=1000.0)
 

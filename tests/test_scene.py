@@ -15,8 +15,8 @@ import pytest
 from modalsuper.cli import main
 from modalsuper.geometry.io import save
 from modalsuper.geometry.structured import box_mesh
-from modalsuper.scene import EXAMPLE, Scene, SceneError
-from modalsuper.run import run_scene, write_results
+from modalsuper.workflows.scene import EXAMPLE, Scene, SceneError
+from modalsuper.workflows.run import run_scene, write_results
 
 
 def _scene_dict(tmp_path):
@@ -49,11 +49,11 @@ def test_run_writes_results_h5_and_csv(tmp_path):
 
 
 def test_signals_match_an_independent_modal_response(tmp_path):
-    from modalsuper.basis_cache import get_basis
-    from modalsuper.fem import FEModel, Material
+    from modalsuper.modal.cache import get_basis
+    from modalsuper.fem.model import FEModel, Material
     from modalsuper.geometry.io import load_mesh
     from modalsuper.loads import HalfSine, Load, PointForce
-    from modalsuper.response import modal_response
+    from modalsuper.response.modal import modal_response
     from modalsuper.sensors import Sensor, SensorSet
 
     d = _scene_dict(tmp_path)
@@ -143,7 +143,7 @@ def test_cli_run_and_its_errors(tmp_path, capsys):
 
 
 def test_builtin_scenes_validate():
-    from modalsuper.scene import builtin_scenes
+    from modalsuper.workflows.scene import builtin_scenes
 
     scenes = builtin_scenes()
     assert set(scenes) == {"horse-wall", "horse-wall-free", "bar-tap"}
@@ -158,7 +158,7 @@ def test_builtin_scenes_validate():
 def test_horse_wall_scene_runs_and_bounces(tmp_path):
     """The paper's set-up end to end: after the pulse the rigid part moves at +speed."""
     pytest.importorskip("gmsh")
-    from modalsuper.scene import builtin_scenes
+    from modalsuper.workflows.scene import builtin_scenes
 
     d = tomllib.loads(builtin_scenes()["horse-wall"].read_text())
     d["modes"]["n_modes"] = 20

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modalsuper.geometry import box_mesh
-from modalsuper.locate import OutsideBodyError, interpolation_matrix
+from modalsuper.geometry.locate import OutsideBodyError, interpolation_matrix
 from modalsuper.sensors import (
     PAPER_SENSOR_SITES,
     Sensor,

@@ -27,7 +27,7 @@ from modalsuper.geometry.shapes import (  # noqa: E402
     sphere,
 )
 from modalsuper.geometry.shapes import _animal, _cache  # noqa: E402
-from modalsuper.shape_functions import tet10_dshape  # noqa: E402
+from modalsuper.geometry.shape_functions import tet10_dshape  # noqa: E402
 
 LANDMARKS = ("left_foreleg", "left_hindleg", "nose", "left_ear", "tail", "belly")
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-import modalsuper.sparse_product as spm
-from modalsuper.sparse_product import SparseProduct
+import modalsuper.modal._sparse_product as spm
+from modalsuper.modal._sparse_product import SparseProduct
 
 BACKENDS = ["scipy"] + (["mkl"] if spm._mkl_spblas() is not None else [])
 

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from modalsuper import spectra as S
-from modalsuper.fem import FEModel, Material
+from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.loads import HalfSine, Load, PointForce
-from modalsuper.modes import ModalBasis
-from modalsuper.response import modal_response, observe
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.response.modal import modal_response, observe
 from modalsuper.sensors import Sensor, SensorSet, Signals
 
 RNG = np.random.default_rng(20240607)

@@ -15,13 +15,13 @@ import scipy.sparse.linalg as spla
 
 from modalsuper import conservation as cons
 from modalsuper import tolerances as tol
-from modalsuper.direct import integrate, semi_discrete_basis
-from modalsuper.fem import FEModel, LockingWarning, Material
+from modalsuper.response.direct import integrate, semi_discrete_basis
+from modalsuper.fem.model import FEModel, LockingWarning, Material
 from modalsuper.geometry import Body
 from modalsuper.geometry.structured import box_mesh, cells_in_box
 from modalsuper.loads import HalfSine, Load, PointForce
-from modalsuper.modes import ModalBasis
-from modalsuper.response import modal_response, observe
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.response.modal import modal_response, observe
 from modalsuper.sensors import Sensor, SensorSet
 
 from . import naive

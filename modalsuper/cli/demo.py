@@ -15,7 +15,7 @@ def add_parser(sub):
                                    "(free); six velocity sensors, spectra matched to the modes, "
                                    "conservation. Writes DIR/report.md, report.html, "
                                    "summary.json, results.h5, body.vtu, body_free.vtu and "
-                                   "figures/ (when matplotlib and modalsuper.plot work).")
+                                   "figures/ (when matplotlib and modalsuper.report.plot work).")
     p.add_argument("--out", type=Path, default=Path("demo-out"), metavar="DIR",
                    help="output folder (default: demo-out)")
     p.add_argument("--quick", action="store_true",
@@ -39,7 +39,7 @@ def _print_table(name, s, table):
 
 
 def run(args) -> int:
-    from ..demo import DEFAULT, QUICK, VARIANTS, run_demo, write_demo
+    from ..workflows.demo import DEFAULT, QUICK, VARIANTS, run_demo, write_demo
 
     say = progress_printer(args)
     config = QUICK if args.quick else DEFAULT

@@ -15,7 +15,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"modalsuper {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from . import demo, modes, run
+    from . import demo
+    from . import modes
+    from . import run
 
     modes.add_parser(sub)
     run.add_parser(sub)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-SHAPES = ("horse", "camel", "sphere", "bar")
+from ..conventions import BODY_SHAPES as SHAPES
 
 from ._progress import add_progress_options, progress_printer
 
@@ -84,10 +84,10 @@ def format_table(table, n_rigid, labels) -> str:
 
 
 def run(args) -> int:
-    from ..basis_cache import get_basis
-    from ..constraints import RigidInsert
-    from ..export import write_modes_vtu
-    from ..fem import FEModel, Material
+    from ..modal.cache import get_basis
+    from ..fem.constraints import RigidInsert
+    from ..report.vtu import write_modes_vtu
+    from ..fem.model import FEModel, Material
 
     say = progress_printer(args)
     timings = {}

@@ -23,8 +23,8 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from ..run import run_scene, write_results
-    from ..scene import Scene, SceneError, resolve_scene
+    from ..workflows.run import run_scene, write_results
+    from ..workflows.scene import Scene, SceneError, resolve_scene
 
     say = progress_printer(args)
     try:

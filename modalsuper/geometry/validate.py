@@ -107,7 +107,7 @@ def p2_jacobian_min(points, cells):
     ndarray, shape (n_cells,)
         1 for a straight-sided cell, <= 0 for an inverted one.
     """
-    from ..shape_functions import tet10_dshape
+    from .shape_functions import tet10_dshape
 
     pts = np.array(
         [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1],

@@ -11,7 +11,7 @@ One module per concept; import every name from here.
 - `modalsuper.loads.wall`: `WallImpact`, the body hitting a wall.
 """
 
-from ..locate import OutsideBodyError
+from ..geometry.locate import OutsideBodyError
 from .histories import (SHAPES, HalfSine, Haversine, Hertz, PiecewiseLinear, Rectangle,
                         Tabulated, Triangle, history)
 from .load import Load

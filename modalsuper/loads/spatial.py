@@ -15,8 +15,8 @@ import numpy as np
 
 from ..geometry.body import TET10_EDGES, Body
 from ..geometry.validate import boundary_faces
-from ..locate import locate_points
-from ..shape_functions import shape
+from ..geometry.locate import locate_points
+from ..geometry.shape_functions import shape
 
 __all__ = ["PointForce", "NodeSetForce", "PatchTraction", "direction_vector"]
 
@@ -163,7 +163,7 @@ class PointForce(_Spatial):
     """A concentrated force at a point of the body, consistent nodal loads.
 
     The nodal weights are the shape functions of the containing cell at the
-    point (located by the shared `modalsuper.locate.locate_points`: Newton
+    point (located by the shared `modalsuper.geometry.locate.locate_points`: Newton
     on the curved P2 map), so ``sum F = direction`` and the moment of ``F``
     about any point o is ``(x - o) x direction``; ``F`` is the transpose of
     the point's interpolation rows (work-conjugate to a sensor there).

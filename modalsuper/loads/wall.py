@@ -48,7 +48,7 @@ class WallImpact:
     Examples
     --------
     >>> import numpy as np
-    >>> from modalsuper.fem import FEModel, Material
+    >>> from modalsuper.fem.model import FEModel, Material
     >>> from modalsuper.geometry.structured import box_mesh
     >>> from modalsuper.loads import WallImpact
     >>> body = box_mesh(1.0, 0.2, 0.2, n=(2, 1, 1), order=2)

@@ -167,7 +167,7 @@ def mesh_parts(parts, *, h: float, order: int, insert=None, name: str = "animal"
 
 def finish(body: Body, landmarks: dict, *, scale: float, name: str) -> Body:
     """Add landmarks and the wall patch; warn about landmarks outside the (curved) mesh."""
-    from ...locate import OutsideBodyError, locate_points
+    from ..locate import OutsideBodyError, locate_points
 
     names = list(landmarks)
     try:

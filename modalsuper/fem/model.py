@@ -11,7 +11,7 @@ Elements and quadrature
 Isoparametric P1 (4-node) or P2 (10-node) tetrahedra: a P2 cell whose edge
 nodes are off the edge midpoints (a curved cell, relative tolerance
 `STRAIGHT_EDGE_RTOL`) uses its actual edge-node coordinates in the
-geometric map. The rules are in `modalsuper._assembly` (`RULE_DEGREES`):
+geometric map. The rules are in `modalsuper.fem._assembly` (`RULE_DEGREES`):
 
 - M is exact: reference mass matrix (degree 2 for P1, 4 for P2) scaled by
   ``rho detJ`` on straight cells; a degree-7 rule on curved cells
@@ -20,7 +20,7 @@ geometric map. The rules are in `modalsuper._assembly` (`RULE_DEGREES`):
   cells the integrand is rational and the degree-7 rule is used.
 
 Two assemblers produce the same matrices (to rounding): ``"numba"`` (the
-default, kernels in `modalsuper._assembly`) and ``"skfem"`` (scikit-fem, the
+default, kernels in `modalsuper.fem._assembly`) and ``"skfem"`` (scikit-fem, the
 independent reference).
 """
 
@@ -39,8 +39,8 @@ import scipy.sparse as sp
 
 from . import _assembly as asm
 from .constraints import MOTIONS, RigidInsert
-from .geometry.body import TET10_EDGES, Body
-from .shape_functions import dshape
+from ..geometry.body import TET10_EDGES, Body
+from ..geometry.shape_functions import dshape
 
 __all__ = ["Material", "FEModel", "LockingWarning", "curved_cells", "STRAIGHT_EDGE_RTOL", "ASSEMBLERS"]
 
@@ -80,7 +80,7 @@ class Material:
 
     Examples
     --------
-    >>> from modalsuper.fem import Material
+    >>> from modalsuper.fem.model import Material
     >>> steel = Material(E=210e9, nu=0.3, rho=7850.0)
     >>> round(steel.c_bar, 1), round(steel.mu / 1e9, 3)
     (5172.2, 80.769)
@@ -293,7 +293,7 @@ class FEModel:
 
         Examples
         --------
-        >>> from modalsuper.fem import FEModel, Material
+        >>> from modalsuper.fem.model import FEModel, Material
         >>> from modalsuper.geometry.structured import box_mesh
         >>> model = FEModel.from_body(box_mesh(1.0, 0.5, 0.5, n=2, order=2),
         ...                           Material(E=1e6, nu=0.3, rho=1000.0))

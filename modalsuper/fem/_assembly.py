@@ -1,6 +1,6 @@
 """Quadrature rules and the numba assembly kernels of the stiffness and mass.
 
-Private module: the public entry point is `modalsuper.fem.FEModel.from_body`.
+Private module: the public entry point is `modalsuper.fem.model.FEModel.from_body`.
 The kernels take contiguous float64 / int64 arrays and never validate.
 
 Quadrature on the reference tetrahedron (0,0,0), (1,0,0), (0,1,0), (0,0,1)
@@ -38,8 +38,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.special import roots_jacobi
 
-from ._numba import NJIT, njit
-from .shape_functions import dshape, shape
+from .._numba import NJIT, njit
+from ..geometry.shape_functions import dshape, shape
 
 __all__ = [
     "tet_rule",

@@ -19,9 +19,9 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
 
-from . import tolerances as tol
-from .eigensolver import block_lanczos
-from .linalg import factorize_spd
+from .. import tolerances as tol
+from .lanczos import block_lanczos
+from ..linalg import factorize_spd
 
 __all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass"]
 
@@ -29,7 +29,7 @@ log = logging.getLogger(__name__)
 
 #: Columns of the effective-mass table: translations and rotations about
 #: the centre of mass.
-DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+from ..conventions import MOTIONS as DIRECTIONS  # noqa: E402
 
 
 class ModalError(ValueError):
@@ -168,7 +168,7 @@ class ModalBasis:
             iterations).
         method : {"auto", "arpack", "block"}, optional
             Eigen-solver: ARPACK (one solve per Lanczos step), or the block
-            Lanczos of `modalsuper.eigensolver` (one pass through the factor
+            Lanczos of `modalsuper.modal.lanczos` (one pass through the factor
             per block; ARPACK takes over if it does not converge). ``"auto"``:
             block from `tolerances.BLOCK_LANCZOS_MIN_DOFS` unknowns on, for at
             most `tolerances.BLOCK_LANCZOS_MAX_FRACTION` of them as modes.

@@ -25,7 +25,7 @@ Examples
 --------
 >>> import numpy as np
 >>> from modalsuper.sensors import Signals
->>> from modalsuper.plot import plot_signals, plot_spectrum
+>>> from modalsuper.report.plot import plot_signals, plot_spectrum
 >>> t = np.linspace(0.0, 0.1, 201)
 >>> v = np.stack([np.sin(2 * np.pi * 50 * t), 0.5 * t, 0 * t])[None]
 >>> sig = Signals(t, v, ("nose",), np.zeros((1, 3)), "velocity")
@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sensors import COMPONENTS, Signals
+from ..sensors import COMPONENTS, Signals
 
 __all__ = [
     "COMPONENT_COLORS",
@@ -140,7 +140,7 @@ def plot_signals(signals: Signals, name: str, *, ax=None):
     --------
     >>> import numpy as np
     >>> from modalsuper.sensors import Signals
-    >>> from modalsuper.plot import plot_signals
+    >>> from modalsuper.report.plot import plot_signals
     >>> s = Signals(np.arange(3.0), np.zeros((1, 3, 3)), ("tail",), np.zeros((1, 3)),
     ...             "velocity")
     >>> plot_signals(s, "tail").axes[0].get_ylabel()
@@ -221,7 +221,7 @@ def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title
 
     Examples
     --------
-    >>> from modalsuper.plot import plot_spectrum
+    >>> from modalsuper.report.plot import plot_spectrum
     >>> fig = plot_spectrum([0.0, 1.0, 2.0, 3.0], [0.0, 2.0, 0.0, 1.0],
     ...                     peaks_hz=[1.0, 3.0], matched_modes=[7, 0])
     >>> [txt.get_text() for txt in fig.axes[0].texts]
@@ -308,7 +308,7 @@ def plot_frequency_table(freq_hz, *, n=100, ax=None):
 
     Examples
     --------
-    >>> from modalsuper.plot import plot_frequency_table
+    >>> from modalsuper.report.plot import plot_frequency_table
     >>> fig = plot_frequency_table([1.5, 2.0, 4.0], n=2)
     >>> fig.axes[0].get_lines()[0].get_xdata().tolist()
     [1, 2]
@@ -365,7 +365,7 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
     Examples
     --------
     >>> import numpy as np
-    >>> from modalsuper.plot import plot_conservation
+    >>> from modalsuper.report.plot import plot_conservation
     >>> t = np.linspace(0.0, 1.0, 11)
     >>> fig = plot_conservation(t, np.ones(11), np.zeros((3, 11)), pulse=(0.0, 0.1))
     >>> len(fig.axes)

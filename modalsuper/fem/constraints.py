@@ -29,7 +29,7 @@ import scipy.sparse as sp
 __all__ = ["RigidInsert", "MOTIONS"]
 
 #: Names of the six rigid motions, in canonical order.
-MOTIONS = ("x", "y", "z", "rx", "ry", "rz")
+from ..conventions import MOTIONS  # noqa: E402  (re-exported)
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class RigidInsert:
 
     Examples
     --------
-    >>> from modalsuper.constraints import RigidInsert
+    >>> from modalsuper.fem.constraints import RigidInsert
     >>> RigidInsert(free=("rz", "x")).free
     ('x', 'rz')
     """

@@ -4,7 +4,7 @@ Every mode obeys ``q'' + omega^2 q = p g(t)`` with ``q(0) = q0``,
 ``q'(0) = v0`` and a piecewise-linear ``g`` given by breakpoints
 ``(tb_k, fb_k)`` (right-continuous, zero before ``tb[0]`` and from
 ``tb[-1]`` on; ``tb[k] == tb[k+1]`` is a jump). These kernels take float64
-arrays, never validate (the wrappers in `modalsuper.response` do) and
+arrays, never validate (the wrappers in `modalsuper.response.modal` do) and
 allocate nothing large.
 
 One formula for every omega >= 0
@@ -55,7 +55,7 @@ import math
 
 import numpy as np
 
-from ._numba import NJIT, njit
+from .._numba import NJIT, njit
 
 __all__ = [
     "two_sum", "two_prod", "reduce_phase", "trig", "segment_index", "breakpoint_states",

@@ -43,15 +43,16 @@ from typing import Optional
 import numpy as np
 import scipy.sparse as sp
 
+from ..conventions import QUANTITY_CODES
 from . import _kernels as kern
-from .loads import Load, PiecewiseLinear
+from ..loads import Load, PiecewiseLinear
 
 __all__ = ["ModalResponse", "Observation", "modal_response", "observe", "QUANTITIES"]
 
 log = logging.getLogger(__name__)
 
 #: Quantities `observe` and `ModalResponse.project` know, with their kernel codes.
-QUANTITIES = {"displacement": 0, "velocity": 1, "acceleration": 2}
+QUANTITIES = QUANTITY_CODES
 
 
 # -- validation -------------------------------------------------------------------------
@@ -401,9 +402,9 @@ def modal_response(basis, load, t, *, v0=None, u0=None, model=None, modes=None,
     Examples
     --------
     >>> import numpy as np
-    >>> from modalsuper.modes import ModalBasis
+    >>> from modalsuper.modal.basis import ModalBasis
     >>> from modalsuper.loads import Load, Rectangle
-    >>> from modalsuper.response import modal_response
+    >>> from modalsuper.response.modal import modal_response
     >>> basis = ModalBasis(omega=np.array([2.0]), phi=np.array([[0.0], [1.0]]),
     ...                    phi0=np.array([[1.0], [0.0]]), rigid_labels=("x",),
     ...                    mode_numbers=np.array([1]))
@@ -531,8 +532,8 @@ def observe(basis, load, C, t0, dt, n_t, quantity="displacement", *, v0=None, u0
     Examples
     --------
     >>> import numpy as np
-    >>> from modalsuper.modes import ModalBasis
-    >>> from modalsuper.response import observe
+    >>> from modalsuper.modal.basis import ModalBasis
+    >>> from modalsuper.response.modal import observe
     >>> basis = ModalBasis(omega=np.array([2.0]), phi=np.array([[0.0], [1.0]]),
     ...                    phi0=np.array([[1.0], [0.0]]), rigid_labels=("x",),
     ...                    mode_numbers=np.array([1]))

@@ -3,7 +3,7 @@
 A scene names a body, a material, the modes, a load, a time window and the
 sensors. `Scene.from_toml(path)` reads and validates it (an unknown key, a
 wrong type or a missing required key is a `SceneError` naming the key and its
-table); `modalsuper.run.run_scene` asks each stage for exactly what the
+table); `modalsuper.workflows.run.run_scene` asks each stage for exactly what the
 outputs need.
 
 Format (every table and key; ``*`` marks required ones)::
@@ -40,7 +40,7 @@ else:  # pragma: no cover
 
 __all__ = ["Scene", "SceneError", "SHAPES", "builtin_scenes", "resolve_scene", "EXAMPLE"]
 
-SHAPES = ("horse", "camel", "sphere", "bar")
+from ..conventions import BODY_SHAPES as SHAPES  # noqa: E402  (re-exported)
 _NUM = (int, float)
 
 
@@ -162,7 +162,7 @@ def _body(d, base_dir):
     else:
         if d["shape"] not in SHAPES:
             raise SceneError(f"[body] shape must be one of {list(SHAPES)}, got {d['shape']!r}")
-        from .geometry import shapes
+        from ..geometry import shapes
 
         fn = getattr(shapes, d["shape"])
         params = set(inspect.signature(fn).parameters) - {"cache", "insert"}
@@ -265,7 +265,7 @@ def _sensor(d, i):
 
 
 def builtin_scenes() -> dict:
-    """Built-in scene names -> their TOML files (package data in ``modalsuper/scenes``).
+    """Built-in scene names -> their TOML files (package data in ``modalsuper/workflows/scenes``).
 
     ``horse-wall``: the paper's experiment (rigid block free along x);
     ``horse-wall-free``: the same horse without the block; ``bar-tap``: a

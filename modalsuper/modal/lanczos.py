@@ -77,8 +77,8 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.blas import dgemm as _gemm, dtrsm as _trsm
 
-from .sparse_product import SparseProduct
-from .tolerances import (CHOLQR_ONE_PASS_COND, PAIR_LOSS_LIMIT, REPEAT_PASS_RATIO,
+from ._sparse_product import SparseProduct
+from ..tolerances import (CHOLQR_ONE_PASS_COND, PAIR_LOSS_LIMIT, REPEAT_PASS_RATIO,
                          SKIP_CHECK_ABOVE, TENTATIVE_MASS_REUSE)
 
 __all__ = ["block_lanczos", "LanczosBreakdown"]

@@ -47,7 +47,7 @@ summary.json
     ``E`` (Pa), ``nu`` (-), ``rho`` (kg/m^3).
 ``settings``
     ``h`` (m), ``order``, ``n_modes``, ``quick`` (bool), ``speed`` (m/s),
-    ``restitution``, ``shape``, ``fs_factor``, ``n_resolve``, ``t_max`` (s),
+    ``restitution``, ``shape``, ``fs_factor``, ``n_resolve``, ``t_min`` and ``t_max`` (s),
     ``window``.
 ``variants.constrained``, ``variants.free``
     ``n_rigid``
@@ -99,7 +99,7 @@ summary.json
 ``timings_s``
     ``total`` (s) of the whole demo, and ``write`` (report and files).
 ``figures``
-    File names under ``figures/`` (empty when `modalsuper.plot` is not
+    File names under ``figures/`` (empty when `modalsuper.report.plot` is not
     available; ``figures_note`` says why).
 
 results.h5
@@ -221,12 +221,12 @@ def sampling_plan(freq_hz, *, fs_factor=FS_FACTOR, n_resolve=N_RESOLVE, t_max=60
 
     Examples
     --------
-    >>> from modalsuper.demo import sampling_plan
+    >>> from modalsuper.workflows.demo import sampling_plan
     >>> p = sampling_plan([1.0, 1.1, 2.0, 4.0], n_resolve=3, t_max=100.0)
     >>> p["fs"], round(p["t_needed_s"], 6), p["capped"]
     (10.0, 20.0, False)
     """
-    from .spectra import window_info
+    from ..spectra import window_info
 
     f = np.sort(np.asarray(freq_hz, dtype=float))
     if f.size < 2 or not np.all(f > 0):
@@ -307,17 +307,17 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
         ``velocity_elastic`` (`Signals`, full record), ``spec_freq`` (Hz)
         and ``spectrum`` (n_sensors, n_f) m/s, ``balance`` (`Balance`).
     """
-    from .basis_cache import get_basis
-    from .conservation import balance
-    from .constraints import RigidInsert
-    from .fem import FEModel, Material
-    from .geometry.shapes import DEFAULT_INSERT_BOX, horse
-    from .loads import WallImpact
-    from .modes import effective_mass
-    from .response import modal_response, observe
+    from ..modal.cache import get_basis
+    from ..conservation import balance
+    from ..fem.constraints import RigidInsert
+    from ..fem.model import FEModel, Material
+    from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
+    from ..loads import WallImpact
+    from ..modal.basis import effective_mass
+    from ..response.modal import modal_response, observe
     from .run import _load_norm2
-    from .sensors import SensorSet, Signals, paper_sensors
-    from .spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
+    from ..sensors import SensorSet, Signals, paper_sensors
+    from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
 
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
@@ -388,7 +388,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     eff = effective_mass(model, np.hstack([basis.phi0, basis.phi])).sum(axis=0)
     tm["conservation"] = time.perf_counter() - t0
 
-    from .constraints import MOTIONS
+    from ..fem.constraints import MOTIONS
     worst = np.abs(bal.reaction).max(axis=1)
     sensors = {}
     for i, name in enumerate(sset.names):
@@ -442,7 +442,7 @@ def run_demo(config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> di
 def _write_h5(runs, path):
     import h5py
 
-    from .cache import atomic_path
+    from ..cache import atomic_path
 
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
@@ -468,11 +468,11 @@ def _write_h5(runs, path):
 
 
 def _figures(runs, fig_dir):
-    """Figures through `modalsuper.plot` when it imports and works; (files, note)."""
+    """Figures through `modalsuper.report.plot` when it imports and works; (files, note)."""
     try:
-        from . import plot
+        from ..report import plot
     except Exception as exc:  # noqa: BLE001 - optional, written concurrently
-        return [], f"modalsuper.plot is not available ({type(exc).__name__}: {exc})"
+        return [], f"modalsuper.report.plot is not available ({type(exc).__name__}: {exc})"
     files = []
     try:
         fig_dir.mkdir(parents=True, exist_ok=True)
@@ -499,7 +499,7 @@ def _figures(runs, fig_dir):
                              fig_dir / name)
             files.append(name)
     except Exception as exc:  # noqa: BLE001
-        return files, f"modalsuper.plot failed ({type(exc).__name__}: {exc}); figures incomplete"
+        return files, f"modalsuper.report.plot failed ({type(exc).__name__}: {exc}); figures incomplete"
     return files, None
 
 
@@ -520,8 +520,8 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     dict
         The summary (as written to summary.json).
     """
-    from .export import write_modes_vtu
-    from .report import write_report
+    from ..report.vtu import write_modes_vtu
+    from ..report.markdown import write_report
 
     say = progress or (lambda m: None)
     out = Path(out_dir)
@@ -542,7 +542,8 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
         settings=dict(h=config.h, order=config.order, n_modes=config.n_modes,
                       quick=config.quick, speed=config.speed, restitution=config.restitution,
                       shape=config.shape, fs_factor=config.fs_factor,
-                      n_resolve=config.n_resolve, t_max=config.t_max, window=config.window),
+                      n_resolve=config.n_resolve, t_min=T_MIN, t_max=config.t_max,
+                      window=config.window),
         variants={v: runs[v]["summary"] for v in VARIANTS},
         figures=fig_files, figures_note=fig_note,
         timings_s={},

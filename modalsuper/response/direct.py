@@ -9,7 +9,7 @@ of an `FEModel` on the uniform grid ``t_k = k dt`` (k = 0 .. n_steps), with
 no modal decomposition at all. For a constrained model (rigid insert,
 ``u = T q``) the reduced system ``T^T M T q'' + T^T K T q = T^T F g`` is
 integrated and the results are expanded with T. The closed form of
-`modalsuper.response` with *all* modes of a dense eigen-solve
+`modalsuper.response.modal` with *all* modes of a dense eigen-solve
 (`semi_discrete_basis`) is the exact solution of the same semi-discrete
 system, so the two must agree up to the integrator's error, O(dt^2).
 
@@ -63,7 +63,7 @@ Force sampling
 The force is ``F g(t_k)`` at the step times (and the alpha-weighted
 combination of two step values, never g between steps). By default g is the
 piecewise-linear interpolant `history.piecewise_linear()` -- exactly the
-function the closed form of `modalsuper.response` is exact for -- so that a
+function the closed form of `modalsuper.response.modal` is exact for -- so that a
 comparison measures the integrator alone; ``exact_history=True`` samples the
 smooth shape ``history.value`` instead (they differ by at most
 ``tolerances.PL_MAX_ERROR`` of the peak). A history with a jump (a
@@ -113,11 +113,11 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from . import _assembly as asm
-from . import tolerances as tol
-from .linalg import factorize_spd
-from .loads import Load
-from .shape_functions import dshape, shape
+from ..fem import _assembly as asm
+from .. import tolerances as tol
+from ..linalg import factorize_spd
+from ..loads import Load
+from ..geometry.shape_functions import dshape, shape
 
 __all__ = ["integrate", "DirectResult", "StabilityError", "METHODS", "QUANTITIES",
            "method_parameters", "lumped_mass", "estimate_omega_max", "semi_discrete_basis",
@@ -134,7 +134,7 @@ _ALIASES = {"generalised-alpha": "generalized-alpha", "genalpha": "generalized-a
             "central-difference", "generalized_alpha": "generalized-alpha"}
 
 #: Quantities the observation rows can record.
-QUANTITIES = ("displacement", "velocity", "acceleration")
+from ..conventions import QUANTITIES  # noqa: E402  (re-exported)
 
 #: Central difference: dt may be at most CD_SAFETY * 2 / omega_est.
 CD_SAFETY = 0.98
@@ -197,7 +197,7 @@ def method_parameters(method, rho_inf=None) -> dict:
 
     Examples
     --------
-    >>> from modalsuper.direct import method_parameters
+    >>> from modalsuper.response.direct import method_parameters
     >>> p = method_parameters("generalized-alpha", rho_inf=1.0)
     >>> p["alpha_m"], p["alpha_f"], p["beta"], p["gamma"]
     (0.5, 0.5, 0.25, 0.5)
@@ -250,8 +250,8 @@ def lumped_mass(model) -> np.ndarray:
 
     Examples
     --------
-    >>> from modalsuper.direct import lumped_mass
-    >>> from modalsuper.fem import FEModel, Material
+    >>> from modalsuper.response.direct import lumped_mass
+    >>> from modalsuper.fem.model import FEModel, Material
     >>> from modalsuper.geometry.structured import box_mesh
     >>> model = FEModel.from_body(box_mesh(1.0, 1.0, 1.0, n=1, order=2),
     ...                           Material(E=1e6, nu=0.3, rho=1000.0))
@@ -562,7 +562,7 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
         Sample the smooth history instead of its piecewise-linear
         interpolant (the function the closed form integrates).
     max_error : float, optional
-        Interpolant tolerance, as in `modalsuper.response.modal_response`.
+        Interpolant tolerance, as in `modalsuper.response.modal.modal_response`.
     check_stability : bool, optional
         Central difference: estimate omega_max and raise `StabilityError`
         beyond the limit (set False only to watch an unstable run grow).
@@ -590,8 +590,8 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
     Examples
     --------
     >>> import numpy as np
-    >>> from modalsuper.direct import integrate
-    >>> from modalsuper.fem import FEModel, Material
+    >>> from modalsuper.response.direct import integrate
+    >>> from modalsuper.fem.model import FEModel, Material
     >>> from modalsuper.geometry.structured import box_mesh
     >>> from modalsuper.loads import Haversine, Load, PointForce
     >>> model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(4, 1, 1)),
@@ -735,7 +735,7 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
 def semi_discrete_basis(model, *, mass="consistent"):
     """Every mode of the model by a dense eigen-solve: the exact semi-discrete reference.
 
-    With all modes, `modalsuper.response.modal_response` is the exact
+    With all modes, `modalsuper.response.modal.modal_response` is the exact
     solution of the semi-discrete system that `integrate` steps (up to
     rounding, and the piecewise-linear force). Dense LAPACK: for small
     models only (a few thousand reduced DOFs; memory ``8 n_q^2`` bytes per
@@ -751,14 +751,14 @@ def semi_discrete_basis(model, *, mass="consistent"):
     Returns
     -------
     basis : ModalBasis
-        H0 built from geometry (`modalsuper.modes.rigid_basis` motions),
+        H0 built from geometry (`modalsuper.modal.basis.rigid_basis` motions),
         all ``n_q - n_rigid`` elastic modes, M-orthonormal for the chosen
         nodal mass.
     M : scipy.sparse matrix, shape (n_dofs, n_dofs)
         That nodal mass matrix (pass an object with ``.M = M`` as `model` to
         `modal_response` to project nodal initial conditions with it).
     """
-    from .modes import ModalBasis, ModalError
+    from ..modal.basis import ModalBasis, ModalError
 
     if mass not in ("lumped", "consistent"):
         raise ValueError(f"mass must be 'lumped' or 'consistent', got {mass!r}")

@@ -1,6 +1,6 @@
 """Repeated products of one sparse matrix with blocks of vectors.
 
-The block Lanczos of `modalsuper.eigensolver` multiplies the mass matrix with
+The block Lanczos of `modalsuper.modal.lanczos` multiplies the mass matrix with
 a block of 8 vectors about 1.5 times per block. scipy's CSR kernel runs one
 scalar loop per vector over a row-major copy of the block; MKL's
 inspector-executor sparse BLAS (``mkl_sparse_d_mm``, row-major layout, after
@@ -86,7 +86,7 @@ class SparseProduct:
     Examples
     --------
     >>> import numpy as np, scipy.sparse as sp
-    >>> from modalsuper.sparse_product import SparseProduct
+    >>> from modalsuper.modal._sparse_product import SparseProduct
     >>> A = sp.random(50, 50, density=0.1, random_state=0, format="csr")
     >>> X = np.random.default_rng(0).standard_normal((50, 8))
     >>> bool(np.allclose(SparseProduct(A)(X), A @ X, rtol=1e-14, atol=1e-14))

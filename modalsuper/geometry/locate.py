@@ -3,7 +3,7 @@
 `locate_points` finds, for every query point, a cell that contains it and
 the point's reference coordinates ``xi`` in that cell (barycentrics
 ``L0 = 1 - xi1 - xi2 - xi3, L1 = xi1, L2 = xi2, L3 = xi3``, as in
-`modalsuper.shape_functions`). `interpolation_matrix` turns point evaluation
+`modalsuper.geometry.shape_functions`). `interpolation_matrix` turns point evaluation
 of a displacement field into a sparse matrix built once (the style of
 scikit-fem's ``CellBasis.probes``). Sensors and loads both use it.
 
@@ -55,9 +55,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from ._numba import NJIT, njit
-from .geometry.validate import boundary_faces as _cell_boundary_faces
-from .geometry.body import TET10_EDGES, Body
+from .._numba import NJIT, njit
+from .validate import boundary_faces as _cell_boundary_faces
+from .body import TET10_EDGES, Body
 from .shape_functions import shape
 
 __all__ = [
@@ -427,7 +427,7 @@ def locate_points(body: Body, x, *, tol: float = LOCATE_TOL, names=None):
     Examples
     --------
     >>> from modalsuper.geometry import box_mesh
-    >>> from modalsuper.locate import locate_points
+    >>> from modalsuper.geometry.locate import locate_points
     >>> body = box_mesh(1.0, 1.0, 1.0, n=1, order=2)
     >>> cells, xi = locate_points(body, [[0.5, 0.2, 0.1]])
     >>> cells.shape, xi.shape
@@ -531,7 +531,7 @@ def interpolation_matrix(body: Body, x, *, tol: float = LOCATE_TOL, names=None) 
     --------
     >>> import numpy as np
     >>> from modalsuper.geometry import box_mesh
-    >>> from modalsuper.locate import interpolation_matrix
+    >>> from modalsuper.geometry.locate import interpolation_matrix
     >>> body = box_mesh(1.0, 1.0, 1.0, n=2, order=1)
     >>> A = interpolation_matrix(body, [[0.3, 0.4, 0.5]])
     >>> u = body.points.ravel()  # the field u(x) = x
@@ -567,7 +567,7 @@ def interpolation_matrix_from(body: Body, cells, xi) -> sp.csr_matrix:
     Examples
     --------
     >>> from modalsuper.geometry import box_mesh
-    >>> from modalsuper.locate import interpolation_matrix_from
+    >>> from modalsuper.geometry.locate import interpolation_matrix_from
     >>> body = box_mesh(1.0, 1.0, 1.0, n=1, order=2)
     >>> interpolation_matrix_from(body, [0], [[0.25, 0.25, 0.25]]).nnz
     30
@@ -611,7 +611,7 @@ def boundary_triangles(body: Body) -> np.ndarray:
     Examples
     --------
     >>> from modalsuper.geometry import box_mesh
-    >>> from modalsuper.locate import boundary_triangles
+    >>> from modalsuper.geometry.locate import boundary_triangles
     >>> boundary_triangles(box_mesh(1.0, 1.0, 1.0, n=1)).shape  # 6 squares, 2 each
     (12, 3)
     """
@@ -664,7 +664,7 @@ def surface_distance(body: Body, x) -> np.ndarray:
     Examples
     --------
     >>> from modalsuper.geometry import box_mesh
-    >>> from modalsuper.locate import surface_distance
+    >>> from modalsuper.geometry.locate import surface_distance
     >>> body = box_mesh(1.0, 0.5, 0.5, n=2)
     >>> round(float(surface_distance(body, [1.3, 0.25, 0.25])[0]), 12)
     0.3

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .body import TET10_EDGES
+
 __all__ = ["tet4_shape", "tet10_shape", "tet4_dshape", "tet10_dshape", "shape", "dshape"]
 
-_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+_EDGES = tuple(tuple(e) for e in TET10_EDGES.tolist())
 # d L_i / d xi_k
 _DL = np.array([[-1.0, -1.0, -1.0], [1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]])
 

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import tolerances as tol
+from .. import tolerances as tol
 
 __all__ = ["run_scene", "RunResult", "write_results"]
 
@@ -64,13 +64,13 @@ class RunResult:
 
 
 def _build_body(spec):
-    from .geometry import io, shapes
+    from ..geometry import io, shapes
 
     ins = spec["insert"]
     if "mesh" in spec:
         body = io.load_mesh(spec["mesh"])
         if ins is not None:
-            from .geometry.structured import cells_in_box
+            from ..geometry.structured import cells_in_box
 
             idx = cells_in_box(body, *ins["box"])
             if idx.size == 0:
@@ -86,7 +86,7 @@ def _build_body(spec):
 
 
 def _build_load(spec, model):
-    from . import loads
+    from .. import loads
 
     if spec["kind"] == "wall":
         kw = {k: spec[k] for k in ("restitution", "duration", "shape", "patch") if k in spec}
@@ -124,7 +124,7 @@ def _abs_impulse(load):
 
 def _load_norm2(model, F):
     """F^T M^-1 F, (N^2 / kg): the load's size in the norm the modes split exactly."""
-    from .linalg import factorize_spd
+    from ..linalg import factorize_spd
 
     if not np.any(F):
         return 0.0
@@ -147,12 +147,12 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     -------
     RunResult
     """
-    from .basis_cache import get_basis
-    from .constraints import RigidInsert
-    from .fem import FEModel, Material
-    from .modes import effective_mass
-    from .response import modal_response, observe
-    from .sensors import Sensor, SensorSet, Signals
+    from ..modal.cache import get_basis
+    from ..fem.constraints import RigidInsert
+    from ..fem.model import FEModel, Material
+    from ..modal.basis import effective_mass
+    from ..response.modal import modal_response, observe
+    from ..sensors import Sensor, SensorSet, Signals
 
     say = progress or (lambda m: None)
     timings = {}
@@ -267,7 +267,7 @@ def write_results(result: RunResult, out_dir) -> Path:
     """
     import h5py
 
-    from .cache import atomic_path
+    from ..cache import atomic_path
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Markdown and HTML report of the demo (`modalsuper.demo`).
+"""Markdown and HTML report of the demo (`modalsuper.workflows.demo`).
 
 `demo_markdown` turns the demo summary (the content of ``summary.json``) and
 the frequency tables into Markdown; `markdown_to_html` is a minimal converter
@@ -16,7 +16,7 @@ from pathlib import Path
 
 __all__ = ["demo_markdown", "markdown_to_html", "write_report", "SAMPLING_RULE"]
 
-#: The sampling rule, stated in the report (`modalsuper.demo.sampling_plan`).
+#: The sampling rule, stated in the report (`modalsuper.workflows.demo.sampling_plan`).
 SAMPLING_RULE = (
     "Sampling rule: fs = ceil({fs_factor} x f_top), f_top the highest elastic mode kept "
     "(so every mode carrying energy lies below the Nyquist frequency 1.25 f_top; checked "
@@ -65,7 +65,7 @@ def demo_markdown(summary, tables=None) -> str:
     Parameters
     ----------
     summary : dict
-        As written to ``summary.json`` (`modalsuper.demo.write_demo`).
+        As written to ``summary.json`` (`modalsuper.workflows.demo.write_demo`).
     tables : dict of str to structured ndarray, optional
         Per variant, `ModalBasis.table` (mode, freq_hz, effective masses);
         without it the table lists frequencies only.
@@ -74,8 +74,6 @@ def demo_markdown(summary, tables=None) -> str:
     -------
     str
     """
-    from .demo import T_MIN
-
     st = summary["settings"]
     m, mat = summary["mesh"], summary["material"]
     L = ["# modalsuper demo: the elastic horse hits a rigid wall", ""]
@@ -96,7 +94,7 @@ def demo_markdown(summary, tables=None) -> str:
           "analyse: its rigid motion is removed exactly through the modal coordinates before "
           "the spectra)", ""]
     L += ["## Sampling", "",
-          SAMPLING_RULE.format(fs_factor=st["fs_factor"], t_min=T_MIN, t_max=st["t_max"],
+          SAMPLING_RULE.format(fs_factor=st["fs_factor"], t_min=st["t_min"], t_max=st["t_max"],
                                n_resolve=st["n_resolve"]), ""]
     rows = []
     for v, s in summary["variants"].items():
@@ -204,7 +202,7 @@ def markdown_to_html(md, title="modalsuper report") -> str:
 
     Examples
     --------
-    >>> from modalsuper.report import markdown_to_html
+    >>> from modalsuper.report.markdown import markdown_to_html
     >>> "<h1>A</h1>" in markdown_to_html("# A\\n\\n| x | y |\\n|---|---|\\n| 1 | 2 |")
     True
     """

@@ -23,8 +23,8 @@ import warnings
 
 import numpy as np
 
-from .cache import atomic_path, cache_dir, content_hash
-from .modes import ModalBasis
+from ..cache import atomic_path, cache_dir, content_hash
+from .basis import ModalBasis
 
 __all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "FORMAT_VERSION", "CacheWarning"]
 
