@@ -43,6 +43,7 @@ def _general(omega, q0, v0, p, tb, fb, t):
     n = omega.size
     Qb = np.zeros((n, tb.size))
     Vb = np.zeros((n, tb.size))
+    fb = np.atleast_2d(fb)
     K.breakpoint_states(omega, tb, fb, Qb, Vb)
     out = [np.empty((n, t.size)) for _ in range(3)]
     K.modal_general(omega, q0, v0, p, tb, fb, Qb, Vb, t, *out, True, True, True)
@@ -167,6 +168,7 @@ def _uniform(omega, q0, v0, p, tb, fb, t0, dt, n_t, quantity, anchor_every=1024,
     n = omega.size
     Qb = np.zeros((n, tb.size))
     Vb = np.zeros((n, tb.size))
+    fb = np.atleast_2d(fb)
     K.breakpoint_states(omega, tb, fb, Qb, Vb)
     chunk = chunk or anchor_every
     out = np.empty((n_t, n))

@@ -1,11 +1,14 @@
 """Numba kernels: modal coordinates at any times, exact for piecewise-linear forcing.
 
-Every mode obeys ``q'' + omega^2 q = p g(t)`` with ``q(0) = q0``,
-``q'(0) = v0`` and a piecewise-linear ``g`` given by breakpoints
-``(tb_k, fb_k)`` (right-continuous, zero before ``tb[0]`` and from
-``tb[-1]`` on; ``tb[k] == tb[k+1]`` is a jump). These kernels take float64
-arrays, never validate (the wrappers in `modalsuper.response.modal` do) and
-allocate nothing large.
+Every mode obeys ``q_i'' + omega_i^2 q_i = p_i g_i(t)`` with ``q(0) = q0``,
+``q'(0) = v0`` and piecewise-linear histories ``g_i`` on shared breakpoint
+times ``tb_k`` (right-continuous, zero before ``tb[0]`` and from ``tb[-1]``
+on; ``tb[k] == tb[k+1]`` is a jump). The values ``fb`` are a 2-D array
+(n_f, K): one row shared by every mode (n_f = 1, a separable load ``F g(t)``)
+or one row per mode (n_f = n_modes, e.g. a contact force whose distribution
+changes in time, projected on the modes). These kernels take float64 arrays,
+never validate (the wrappers in `modalsuper.response.modal` do) and allocate
+nothing large.
 
 One formula for every omega >= 0
 --------------------------------
@@ -59,7 +62,7 @@ from .._numba import NJIT, njit
 
 __all__ = [
     "two_sum", "two_prod", "reduce_phase", "trig", "segment_index", "breakpoint_states",
-    "mode_state", "modal_general", "uniform_block", "project_block", "ANCHOR_EVERY", "SMALL_PHASE",
+    "mode_state", "history_row", "modal_general", "uniform_block", "project_block", "ANCHOR_EVERY", "SMALL_PHASE",
 ]
 
 #: 2 pi = C1 + C2 + C3 to ~93 bits (residual 5e-29); C1, C2 have 20
@@ -178,13 +181,20 @@ def segment_index(tb, th, tl):
 
 
 @njit(**NJIT)
+def history_row(fb, i):
+    """The row of `fb` (n_f, K) that drives mode i (row 0 when n_f == 1)."""
+    return fb[i] if fb.shape[0] > 1 else fb[0]
+
+
+@njit(**NJIT)
 def breakpoint_states(omega, tb, fb, Qb, Vb):
     """State at each breakpoint of the response to g alone (p = 1, at rest at -inf).
 
     Parameters
     ----------
     omega : (n_modes,) rad/s
-    tb, fb : (K,) breakpoint times (s) and values
+    tb : (K,) breakpoint times, s
+    fb : (n_f, K) breakpoint values, n_f = 1 or n_modes (`history_row`)
     Qb, Vb : (n_modes, K) output, filled: q and q' at ``tb[k]`` (left limit
         equals right limit: q, q' are continuous).
     """
@@ -192,6 +202,7 @@ def breakpoint_states(omega, tb, fb, Qb, Vb):
     K = tb.size
     for i in range(n):
         w = omega[i]
+        f = history_row(fb, i)
         q = 0.0
         v = 0.0
         if K > 0:
@@ -201,9 +212,9 @@ def breakpoint_states(omega, tb, fb, Qb, Vb):
             dh, dl = two_sum(tb[k + 1], -tb[k])
             if dh != 0.0 or dl != 0.0:
                 c, s, a0, a1, a2, h = trig(w, tb[k + 1], 0.0, tb[k])
-                slope = (fb[k + 1] - fb[k]) / h
-                qn = c * q + a0 * v + fb[k] * a1 + slope * a2
-                vn = -w * w * a0 * q + c * v + fb[k] * a0 + slope * a1
+                slope = (f[k + 1] - f[k]) / h
+                qn = c * q + a0 * v + f[k] * a1 + slope * a2
+                vn = -w * w * a0 * q + c * v + f[k] * a0 + slope * a1
                 q = qn
                 v = vn
             Qb[i, k + 1] = q
@@ -214,7 +225,8 @@ def breakpoint_states(omega, tb, fb, Qb, Vb):
 def mode_state(w, q0, v0, p, tb, fb, Qi, Vi, th, tl, k):
     """q, q', q'' of one mode at time th + tl (segment index k from `segment_index`).
 
-    ``Qi, Vi`` are this mode's rows of `breakpoint_states`.
+    ``fb`` (K,) is this mode's history (`history_row`), ``Qi, Vi`` its rows
+    of `breakpoint_states`.
     """
     w2 = w * w
     c, s, a0, a1, a2, tau = trig(w, th, tl, 0.0)
@@ -255,7 +267,8 @@ def modal_general(omega, q0, v0, p, tb, fb, Qb, Vb, t, out_q, out_v, out_a,
     Parameters
     ----------
     omega, q0, v0, p : (n_modes,)
-    tb, fb : (K,) breakpoints (K = 0: no force)
+    tb : (K,) breakpoint times (K = 0: no force)
+    fb : (n_f, K) breakpoint values (`history_row`)
     Qb, Vb : (n_modes, K) from `breakpoint_states`
     t : (n_t,) times, s, any order
     out_q, out_v, out_a : (n_modes, n_t) outputs (any shape if not wanted)
@@ -269,8 +282,8 @@ def modal_general(omega, q0, v0, p, tb, fb, Qb, Vb, t, out_q, out_v, out_a,
         Qi = Qb[i]
         Vi = Vb[i]
         for j in range(n_t):
-            q, v, a = mode_state(omega[i], q0[i], v0[i], p[i], tb, fb, Qi, Vi, t[j], 0.0,
-                                 kidx[j])
+            q, v, a = mode_state(omega[i], q0[i], v0[i], p[i], tb, history_row(fb, i), Qi, Vi,
+                                 t[j], 0.0, kidx[j])
             if want_q:
                 out_q[i, j] = q
             if want_v:
@@ -333,8 +346,8 @@ def uniform_block(omega, q0, v0, p, tb, fb, Qb, Vb, t0, dt, j0, anchor_every, qu
         row = X[jj]
         if anchor:
             for i in range(n_modes):
-                q, v, a = mode_state(omega[i], q0[i], v0[i], p[i], tb, fb, Qb[i], Vb[i],
-                                     th, tl, k)
+                q, v, a = mode_state(omega[i], q0[i], v0[i], p[i], tb, history_row(fb, i),
+                                     Qb[i], Vb[i], th, tl, k)
                 sq[i] = q
                 sv[i] = v
                 if quantity == 0:

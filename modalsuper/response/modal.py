@@ -45,7 +45,7 @@ import scipy.sparse as sp
 
 from ..conventions import QUANTITY_CODES
 from . import _kernels as kern
-from ..loads import Load, PiecewiseLinear
+from ..loads import ForceHistories, Load, PiecewiseLinear
 
 __all__ = ["ModalResponse", "Observation", "modal_response", "observe", "QUANTITIES"]
 
@@ -103,9 +103,14 @@ def _check_times(t):
 
 def _breakpoints(load, n_dofs, max_error):
     if load is None:
-        return np.zeros(0), np.zeros(0), np.zeros(n_dofs), None
+        return np.zeros(0), np.zeros((1, 0)), np.zeros(n_dofs), None
+    if isinstance(load, ForceHistories):
+        if load.n_dofs != n_dofs:
+            raise ValueError(f"load.F has {load.n_dofs} rows, the basis {n_dofs} DOFs")
+        return np.ascontiguousarray(load.t), None, load, None
     if not isinstance(load, Load):
-        raise TypeError(f"load must be a Load or None, got {type(load).__name__}")
+        raise TypeError(f"load must be a Load, a ForceHistories or None, "
+                        f"got {type(load).__name__}")
     if load.F.size != n_dofs:
         raise ValueError(f"load.F has {load.F.size} entries, the basis {n_dofs} DOFs")
     pl = load.history.piecewise_linear(max_error=max_error)
@@ -114,7 +119,7 @@ def _breakpoints(load, n_dofs, max_error):
     if pl.t[0] < 0:
         raise ValueError(f"the load starts at t={float(pl.t[0])!r} s < 0; the initial conditions "
                          "are at t = 0, so the force must vanish before 0 (shift the load)")
-    return (np.ascontiguousarray(pl.t), np.ascontiguousarray(pl.f), load.F, pl)
+    return (np.ascontiguousarray(pl.t), np.ascontiguousarray(pl.f[None, :]), load.F, pl)
 
 
 def _mass_of(model):
@@ -158,6 +163,19 @@ def _initial(basis, sel, model, u0, v0, q_init, qd_init, n_all):
     return out[0], out[1], info
 
 
+class _ColumnView:
+    """``phi[:, sel]`` read row-block by row-block, without copying all of phi."""
+
+    def __init__(self, phi, sel):
+        self.phi, self.sel = phi, sel
+
+    def __array__(self, dtype=None, copy=None):
+        return np.asarray(self.phi[:, self.sel], dtype=dtype)
+
+    def __getitem__(self, rows):
+        return self.phi[rows][:, self.sel]
+
+
 def _phi_times(phi, sel, c):
     """``phi[:, sel] @ c`` without copying the selected columns of a large phi."""
     n = phi.shape[1]
@@ -178,9 +196,14 @@ def _prepare(basis, load, *, u0, v0, q_init, qd_init, model, modes, max_error):
     n_dofs = basis.phi.shape[0]
     tb, fb, F, pl = _breakpoints(load, n_dofs, max_error)
     omega = np.ascontiguousarray(np.concatenate([np.zeros(n_rigid), basis.omega[sel]]))
-    nz = np.flatnonzero(F)  # loads touch few DOFs: O(nnz(F) n_modes), not O(n_dofs n_modes)
-    p = np.ascontiguousarray(np.concatenate([basis.phi0[nz].T @ F[nz],
-                                             basis.phi[nz][:, sel].T @ F[nz]]))
+    if isinstance(F, ForceHistories):  # one history per mode: p = 1, fb = phi^T F f
+        fb = np.ascontiguousarray(np.vstack([F.modal_histories(basis.phi0),
+                                             F.modal_histories(_ColumnView(basis.phi, sel))]))
+        p = np.ones(n_all)
+    else:
+        nz = np.flatnonzero(F)  # loads touch few DOFs: O(nnz(F) n_modes), not O(n_dofs n_modes)
+        p = np.ascontiguousarray(np.concatenate([basis.phi0[nz].T @ F[nz],
+                                                 basis.phi[nz][:, sel].T @ F[nz]]))
     q0, v0m, info = _initial(basis, sel, model, u0, v0, q_init, qd_init, n_all)
     Qb = np.zeros((n_all, tb.size))
     Vb = np.zeros((n_all, tb.size))
@@ -190,6 +213,8 @@ def _prepare(basis, load, *, u0, v0, q_init, qd_init, model, modes, max_error):
     if pl is not None:
         info.update(pl_max_error=pl.max_error, pl_impulse_error=pl.impulse_error,
                     pl_segments=pl.n_segments)
+    elif tb.size:
+        info.update(pl_max_error=0.0, pl_impulse_error=0.0, pl_segments=int(tb.size - 1))
     return dict(sel=sel, omega=omega, p=p, q0=np.ascontiguousarray(q0),
                 v0=np.ascontiguousarray(v0m), tb=tb, fb=fb, Qb=Qb, Vb=Vb, pl=pl, info=info)
 
