@@ -105,7 +105,7 @@ def main(argv=None) -> int:
             R.observe(basis, load, C, 0.0, dt, args.n_t, "velocity", projection=proj, **kw)
             S = R._prepare(basis, load, u0=None, v0=v0, q_init=None, qd_init=None,
                            model=model, modes=None, max_error=None)
-            Cm = np.ascontiguousarray(R._modal_rows(basis, S["sel"], C))
+            Cm = np.ascontiguousarray(R.modal_rows(basis, S["sel"], C))
             total, fused, setup = [], [], []
             for _ in range(args.repeat):
                 t0 = time.perf_counter()
@@ -114,7 +114,7 @@ def main(argv=None) -> int:
                 t0 = time.perf_counter()
                 S = R._prepare(basis, load, u0=None, v0=v0, q_init=None, qd_init=None,
                                model=model, modes=None, max_error=None)
-                Cm = np.ascontiguousarray(R._modal_rows(basis, S["sel"], C))
+                Cm = np.ascontiguousarray(R.modal_rows(basis, S["sel"], C))
                 setup.append(time.perf_counter() - t0)
                 t0 = time.perf_counter()
                 R._observe_modal(S, Cm, 0.0, dt, args.n_t, 1, 1024, 1024, proj)

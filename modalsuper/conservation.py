@@ -48,6 +48,7 @@ import numpy as np
 from . import tolerances as tol
 from .fem.constraints import MOTIONS
 from .loads import Load
+from .modal.basis import mode_positions
 from .response.modal import modal_response
 
 __all__ = [
@@ -218,15 +219,6 @@ def angular_momentum(model, v):
 
 
 # -- modal quantities -------------------------------------------------------------------------
-def _positions(basis, mode_numbers):
-    numbers = np.asarray(getattr(basis, "mode_numbers", np.arange(1, basis.omega.size + 1)))
-    pos = {int(m): i for i, m in enumerate(numbers)}
-    missing = [int(m) for m in mode_numbers if int(m) not in pos]
-    if missing:
-        raise ValueError(f"modes {missing[:5]} are not in the basis")
-    return np.array([pos[int(m)] for m in mode_numbers], dtype=np.int64)
-
-
 def _columns(basis, pos):
     """``[phi0, phi[:, pos]]`` as a function applying it to coefficient arrays."""
     r = basis.phi0.shape[1]
@@ -261,8 +253,7 @@ def momentum_coefficients(model, basis, modes=None) -> np.ndarray:
         Rows x, y, z in kg^1/2, rows rx, ry, rz in kg^1/2 m.
     """
     MR = _rigid(model)[1]
-    pos = (np.arange(basis.omega.size) if modes is None
-           else _positions(basis, np.asarray(modes)))
+    pos = mode_positions(basis, modes)
     return np.hstack([MR.T @ basis.phi0, MR.T @ basis.phi[:, pos]])
 
 
@@ -478,7 +469,7 @@ def applied_work(basis, load, response, *, max_error=None, points=None) -> Work:
     omega = np.asarray(response.omega_all[r:])
     F = load.F
     nz = np.flatnonzero(F)
-    Phi_F = np.hstack([basis.phi0[nz], basis.phi[nz][:, _positions(basis, numbers)]])
+    Phi_F = np.hstack([basis.phi0[nz], basis.phi[nz][:, mode_positions(basis, numbers)]])
     per_mode = np.zeros(r + numbers.size)
     nodal, n_points = 0.0, 0
     # octave bands of the elastic omega; the rigid rows are integrated with the first
@@ -723,7 +714,7 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     if int(n_nodal) != n_nodal or n_nodal < 1:
         raise ValueError(f"n_nodal must be a positive integer, got {n_nodal!r}")
     numbers = np.asarray(response.mode_numbers)
-    pos = _positions(basis, numbers)
+    pos = mode_positions(basis, numbers)
     fields = _columns(basis, pos)
     nz = np.flatnonzero(load.F)
     p = np.concatenate([basis.phi0[nz].T @ load.F[nz], basis.phi[nz][:, pos].T @ load.F[nz]])

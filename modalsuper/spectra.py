@@ -42,7 +42,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 import scipy.signal as sig
 
-from .response.modal import ModalResponse, _modal_rows, _select, observe
+from .modal.basis import mode_positions
+from .response.modal import ModalResponse, modal_rows, observe
 
 __all__ = [
     "AliasWarning", "WindowInfo", "window_info", "amplitude_spectrum", "alias_frequency",
@@ -819,7 +820,8 @@ def line_spectrum(basis, response_or_coords, sensor_rows, t_after=None, *,
             raise ValueError(f"the response has no sample at or after t_after={t_after!r} s")
         j = later[np.argmin(r.t[later])]
         q, qd = r.q[n_rigid:, j], r.qd[n_rigid:, j]
-        sel, numbers = r._sel, r.mode_numbers
+        numbers = r.mode_numbers
+        sel = mode_positions(basis, numbers)
     else:
         try:
             q, qd = (np.asarray(v, dtype=np.float64) for v in response_or_coords)
@@ -831,10 +833,10 @@ def line_spectrum(basis, response_or_coords, sensor_rows, t_after=None, *,
             raise ValueError(f"q and qd must have shape ({n},) or ({n + n_rigid},), got "
                              f"{q.shape} and {qd.shape}")
         q, qd = q[-n:], qd[-n:]
-        sel = _select(basis, None)
+        sel = mode_positions(basis, None)
         numbers = np.asarray(basis.mode_numbers)[sel]
     omega = np.asarray(basis.omega, dtype=np.float64)[sel]
-    rows = _modal_rows(basis, sel, sensor_rows)[:, n_rigid:]
+    rows = modal_rows(basis, sel, sensor_rows)[:, n_rigid:]
     with np.errstate(divide="ignore", invalid="ignore"):
         a = np.sqrt(q**2 + np.where(omega > 0, qd / omega, 0.0) ** 2)
     a = a * omega ** {"displacement": 0, "velocity": 1, "acceleration": 2}[quantity]

@@ -23,7 +23,7 @@ from .. import tolerances as tol
 from .lanczos import block_lanczos
 from ..linalg import factorize_spd
 
-__all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass"]
+__all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass", "mode_positions"]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +64,58 @@ def _m_orthonormalize(V, M, *, against=None):
         if far < tol.ORTHO_ONE_PASS:
             break
     return V
+
+
+def mode_positions(basis, modes):
+    """Positions (into ``basis.omega``) of elastic modes given by their numbers.
+
+    The one lookup from mode numbers (``ModalBasis.mode_numbers``, from 1,
+    kept under `ModalBasis.truncated` and `ModalBasis.band`) to columns of
+    ``basis.phi``.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        Or any object with ``omega`` (and ``mode_numbers``; default 1..n).
+    modes : sequence of int or None
+        Elastic mode numbers, in the order wanted, no repeats; None: all.
+
+    Returns
+    -------
+    ndarray of int64, shape (n_wanted,)
+
+    Raises
+    ------
+    TypeError
+        `modes` is not a 1-D sequence of integers.
+    ValueError
+        A mode number is repeated or not in the basis.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from modalsuper.modal.basis import mode_positions
+    >>> basis = SimpleNamespace(omega=np.ones(3), mode_numbers=np.array([4, 5, 6]))
+    >>> mode_positions(basis, [6, 4]).tolist(), mode_positions(basis, None).tolist()
+    ([2, 0], [0, 1, 2])
+    """
+    n = basis.omega.size
+    if modes is None:
+        return np.arange(n)
+    numbers = np.asarray(getattr(basis, "mode_numbers", np.arange(1, n + 1)))
+    want = np.asarray(modes)
+    if want.ndim != 1 or not np.issubdtype(want.dtype, np.integer):
+        raise TypeError(f"modes must be a 1-D sequence of mode numbers (ints, from 1), "
+                        f"got {modes!r}")
+    if np.unique(want).size != want.size:
+        raise ValueError(f"modes has repeated mode numbers: {modes!r}")
+    pos = {int(m): i for i, m in enumerate(numbers)}
+    missing = [int(m) for m in want if int(m) not in pos]
+    if missing:
+        have = f"{int(numbers.min())}..{int(numbers.max())}" if n else "none"
+        raise ValueError(f"modes {missing[:5]} are not in the basis (mode numbers {have})")
+    return np.array([pos[int(m)] for m in want], dtype=np.int64)
 
 
 def rigid_basis(model):

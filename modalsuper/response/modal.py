@@ -46,6 +46,7 @@ import scipy.sparse as sp
 from ..conventions import QUANTITY_CODES
 from . import _kernels as kern
 from ..loads import ForceHistories, Load, PiecewiseLinear
+from ..modal.basis import mode_positions
 
 __all__ = ["ModalResponse", "Observation", "modal_response", "observe", "QUANTITIES"]
 
@@ -68,26 +69,6 @@ def _check_basis(basis):
     if phi.shape[1] != omega.size or phi0.shape[0] != phi.shape[0]:
         raise ValueError(f"basis shapes disagree: omega {omega.shape}, phi {phi.shape}, "
                          f"phi0 {phi0.shape}")
-
-
-def _select(basis, modes):
-    """Positions (into basis.omega) of the requested elastic modes."""
-    n = basis.omega.size
-    if modes is None:
-        return np.arange(n)
-    numbers = np.asarray(getattr(basis, "mode_numbers", np.arange(1, n + 1)))
-    want = np.asarray(modes)
-    if want.ndim != 1 or not np.issubdtype(want.dtype, np.integer):
-        raise TypeError(f"modes must be a 1-D sequence of mode numbers (ints, from 1), "
-                        f"got {modes!r}")
-    if np.unique(want).size != want.size:
-        raise ValueError(f"modes has repeated mode numbers: {modes!r}")
-    pos = {int(m): i for i, m in enumerate(numbers)}
-    missing = [int(m) for m in want if int(m) not in pos]
-    if missing:
-        have = f"{int(numbers.min())}..{int(numbers.max())}" if n else "none"
-        raise ValueError(f"modes {missing[:5]} are not in the basis (mode numbers {have})")
-    return np.array([pos[int(m)] for m in want], dtype=np.int64)
 
 
 def _check_times(t):
@@ -190,7 +171,7 @@ def _phi_times(phi, sel, c):
 
 def _prepare(basis, load, *, u0, v0, q_init, qd_init, model, modes, max_error):
     _check_basis(basis)
-    sel = _select(basis, modes)
+    sel = mode_positions(basis, modes)
     n_rigid = basis.phi0.shape[1]
     n_all = n_rigid + sel.size
     n_dofs = basis.phi.shape[0]
@@ -350,7 +331,22 @@ class ModalResponse:
         return rows @ self._coords(name)
 
 
-def _modal_rows(basis, sel, C):
+def modal_rows(basis, sel, C):
+    """Observation rows in modal coordinates, ``C @ [phi0, phi[:, sel]]``.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+    sel : array_like of int
+        Positions of the elastic modes (`modalsuper.modal.basis.mode_positions`).
+    C : array_like or sparse, shape (n_obs, n_dofs), or SensorSet
+        Observation rows (a 1-D array is one row); only the DOFs they touch
+        are read.
+
+    Returns
+    -------
+    ndarray, shape (n_obs, n_rigid + n_sel)
+    """
     C = getattr(C, "C", C)  # a modalsuper.sensors.SensorSet gives its observation matrix
     n_dofs = basis.phi.shape[0]
     if sp.issparse(C):
@@ -369,6 +365,9 @@ def _modal_rows(basis, sel, C):
         raise ValueError(f"C must be finite, shape (n_obs, {n_dofs}), got {C.shape}")
     nz = np.flatnonzero(np.any(C != 0, axis=0))  # only the DOFs the rows touch
     return np.hstack([C[:, nz] @ basis.phi0[nz], C[:, nz] @ basis.phi[nz][:, sel]])
+
+
+_modal_rows = modal_rows  # the old name
 
 
 #: Phases are reduced exactly up to this many periods (`_kernels` Cody-Waite range).
