@@ -26,8 +26,9 @@ RNG = np.random.default_rng(20240607)
 
 
 def test_docstring_examples_run():
-    res = doctest.testmod(S, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert res.failed == 0 and res.attempted >= 8
+    res = [doctest.testmod(m, optionflags=doctest.NORMALIZE_WHITESPACE)
+           for m in (S, S.signal, S.peaks, S.lines, S.identification)]
+    assert sum(r.failed for r in res) == 0 and sum(r.attempted for r in res) >= 8
 
 
 # -- windows ------------------------------------------------------------------------------

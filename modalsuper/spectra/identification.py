@@ -1,0 +1,140 @@
+"""Identification: each sensor's spectral peaks matched to the modes and compared with the lines.
+
+`identify(signals, basis, line)` takes uniformly sampled sensor signals (e.g.
+`modalsuper.spectra.signal.elastic_signals`) and the line spectrum the modal
+solution predicts for them (`modalsuper.spectra.lines.line_spectrum`), and
+reports per sensor the detected peaks, the mode each one is, the modes that
+were predicted but not found, precision and recall, and notes on what the
+record cannot resolve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .lines import DEFAULT_ALIAS_RTOL, alias_frequency, check_aliasing
+from .peaks import (DEFAULT_PROMINENCE, cluster_note, find_peaks_spectrum, match_peaks,
+                    mode_clusters, precision_recall)
+from .signal import amplitude_spectrum, window_info
+
+__all__ = ["identify"]
+
+
+# -- identification -------------------------------------------------------------------------
+def _fs_of(t):
+    d = np.diff(t)
+    if t.size < 4 or not (np.all(d > 0) and np.ptp(d) <= 1e-9 * d.mean()):
+        raise ValueError("signals must be uniformly sampled (>= 4 samples, ascending)")
+    return 1.0 / float(d.mean())
+
+
+def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constant",
+             prominence=DEFAULT_PROMINENCE, rel_threshold=None, f_min=None, f_max=None,
+             refine=True, alias_threshold=DEFAULT_ALIAS_RTOL) -> dict:
+    """Detect each sensor's spectral peaks, match them to modes, compare with the lines.
+
+    Per sensor the spectrum is ``sqrt(sum_c A_c(f)^2)`` over its three
+    components (`amplitude_spectrum` of each); its peaks
+    (`find_peaks_spectrum`) are matched (`match_peaks`) to the modes of
+    `line` at the frequencies where they show (modes above the Nyquist
+    frequency at their folded frequency, with an `AliasWarning`); predicted
+    modes are those whose per-sensor line is at least ``max(rel_threshold,
+    sidelobe_level)`` of the sensor's largest line, ``rel_threshold``
+    defaulting to ``prominence / (1 - scalloping_loss)`` (the weakest line
+    certain to reach the peak prominence), within the band. With zero padding
+    the prominence is raised to just above the window's side-lobe level.
+
+    Parameters
+    ----------
+    signals : Signals
+        Uniformly sampled (e.g. `elastic_signals`).
+    basis : ModalBasis
+        The modes (used for their count and numbering; `line` carries the
+        frequencies).
+    line : LineSpectrum
+        Per-sensor rows (three per sensor, the sensors of `signals`).
+    window, nfft, detrend
+        As in `amplitude_spectrum`.
+    prominence : float, optional
+        Relative peak prominence (`find_peaks_spectrum`).
+    rel_threshold : float, optional
+        Relative line amplitude above which a mode is predicted.
+    f_min, f_max : float, optional
+        Band, Hz (default 0 to the Nyquist frequency).
+    refine : bool, optional
+        Interpolate peak frequencies (`find_peaks_spectrum`).
+    alias_threshold : float, optional
+        `check_aliasing` threshold.
+
+    Returns
+    -------
+    dict
+        Sensor name -> dict with ``peaks_hz`` (ndarray), ``peak_amplitude``
+        (ndarray, units of the signals), ``matched_modes`` (list: mode number
+        or None per peak), ``candidates`` (tuple of mode numbers within the
+        resolution per peak), ``predicted_modes`` (list of int),
+        ``predicted_hz`` (where they show), ``missed_modes``, ``precision``,
+        ``recall`` (floats, NaN when undefined), ``resolution_hz`` and
+        ``notes`` (list of str: unresolvable clusters with the record length
+        they need, aliased matches, unexplained peaks).
+    """
+    if line.sensors is not None and tuple(line.sensors) != tuple(signals.names):
+        raise ValueError(f"line is for sensors {list(line.sensors)}, signals for "
+                         f"{list(signals.names)}")
+    if line.amplitude.shape[0] != 3 * signals.n_sensors:
+        raise ValueError(f"line has {line.amplitude.shape[0]} rows, signals need "
+                         f"3 x {signals.n_sensors}")
+    if line.quantity != signals.quantity:
+        raise ValueError(f"line is for {line.quantity}, signals record {signals.quantity}")
+    if not np.all(np.isin(line.mode_numbers, basis.mode_numbers)):
+        raise ValueError("line has modes that are not in the basis")
+    fs = _fs_of(signals.t)
+    n = signals.n_t
+    T = n / fs
+    wi = window_info(window, n, nfft)
+    res = wi.resolution_hz(fs)
+    aliased = {x.mode: x for x in check_aliasing(line, fs, rel_threshold=alias_threshold)}
+    f_show = np.where(line.freq > 0.5 * fs, alias_frequency(line.freq, fs), line.freq)
+    lo = 0.0 if f_min is None else float(f_min)
+    hi = 0.5 * fs if f_max is None else float(f_max)
+    thr = prominence / (1.0 - wi.scalloping_loss) if rel_threshold is None else rel_threshold
+    thr = max(float(thr), wi.sidelobe_level)
+    if wi.nfft > n:  # zero padding draws the side lobes as local maxima
+        prominence = max(prominence, 1.05 * wi.sidelobe_level)
+    amp_line = line.per_sensor()
+    freq, A = amplitude_spectrum(signals.values, fs, window=window, nfft=nfft,
+                                 detrend=detrend, axis=-1)
+    A = np.sqrt((A**2).sum(axis=1))  # (n_sensors, n_f)
+    numbers = np.asarray(line.mode_numbers)
+    out = {}
+    for i, name in enumerate(signals.names):
+        pk = find_peaks_spectrum(freq, A[i], prominence=prominence, f_min=f_min, f_max=hi,
+                                 refine=refine)
+        match = match_peaks(pk.freq, f_show, numbers, res, duration=T)
+        top = amp_line[i].max()
+        pred = (amp_line[i] >= thr * top) & (top > 0) & (f_show >= lo) & (f_show <= hi) \
+            & (f_show > 0)
+        pr = precision_recall(pk.freq, f_show[pred], res)
+        notes = list(match.notes)
+        for group, fg in mode_clusters(f_show[pred], numbers[pred], res):
+            note = cluster_note(group, fg, res, T)
+            if note not in notes:
+                notes.append(note)
+        for k, mk in enumerate(match.modes):
+            if mk in aliased:
+                x = aliased[int(mk)]
+                notes.append(f"peak at {pk.freq[k]:.4g} Hz is mode {x.mode} "
+                             f"({x.freq_hz:.4g} Hz) aliased")
+        unexplained = pk.freq[~pr.explained]
+        if unexplained.size:
+            notes.append("peaks not explained by a predicted line: "
+                         + ", ".join(f"{v:.4g}" for v in unexplained) + " Hz")
+        out[name] = dict(
+            peaks_hz=pk.freq, peak_amplitude=pk.amplitude,
+            matched_modes=[int(v) if v > 0 else None for v in match.modes],
+            candidates=match.candidates,
+            predicted_modes=[int(v) for v in numbers[pred]],
+            predicted_hz=f_show[pred],
+            missed_modes=[int(v) for v in numbers[pred][~pr.found]],
+            precision=pr.precision, recall=pr.recall, resolution_hz=res, notes=notes)
+    return out
