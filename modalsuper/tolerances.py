@@ -124,3 +124,33 @@ TENTATIVE_MASS_REUSE = 1e-8
 #: a cancellation. Measured: 3e-13 on the horse; on a test pencil with a
 #: cluster 1e4 below the rest it grows 3-30 fold per pair (5e-11 to 6e-5 in 8 pairs).
 PAIR_LOSS_LIMIT = 1e-6
+
+# -- contact (modalsuper.contact) ---------------------------------------------------------
+
+#: Complementarity tolerance of the contact LCP, relative to the largest
+#: free gap |b| (for w) and the largest force (for lam).
+LCP_RTOL = 1e-12
+
+#: Pivoting passes of the block principal pivoting before the NNLS fallback.
+LCP_MAX_ITER = 200
+
+#: The a-priori stability number of the modal contact step (spectral radius of
+#: ``D^-1 Wc diag(alpha) Wc^T``) must stay below this; the solver halves the
+#: step until it does. A prototype stayed within 5e-4 of energy below ~0.3.
+CONTACT_STABILITY_LIMIT = 0.3
+
+#: Modes kept dynamic in the contact step satisfy ``omega h <=`` this; faster
+#: ones enter through the residual flexibility (quasi-static).
+CONTACT_OMEGA_H_MAX = 1.0
+
+#: Default contact step: the contact-time estimate divided by this.
+CONTACT_STEPS_PER_ESTIMATE = 400
+
+#: The residual flexibility R must be positive semi-definite: eigenvalues
+#: below -this * max eigenvalue are an error; smaller negative ones (rounding
+#: of the subtraction G - Phi Omega^-2 Phi^T) are set to zero.
+RESIDUAL_PSD_RTOL = 1e-8
+
+#: A node penetrates when its gap is below -this * (speed * contact-time
+#: estimate); candidates are widened when a non-candidate boundary node does.
+PENETRATION_RTOL = 1e-6

@@ -1,0 +1,113 @@
+"""Inertia-relief flexibility at the contact DOFs, and the residual of the omitted modes.
+
+For a free (or partly free) body K is singular; its elastic flexibility is the
+inertia-relief inverse ``G_e = sum over all elastic modes phi phi^T / omega^2``
+(the static response to a load balanced by the rigid-body inertia, taken
+M-orthogonal to H0). The contact step keeps N modes dynamic; the static
+part of the others is the residual flexibility
+
+    R = B^T (G_e - Phi_N Omega_N^-2 Phi_N^T) B,
+
+with B the contact directions at the candidate nodes (n_dofs x n_c). Without
+R the modal contact is unstable for every N and step (DESIGN.md, rule 6).
+
+`contact_flexibility` computes ``G_c = B^T G_e B`` with one sparse Cholesky
+factorisation of K with n_rigid DOFs pinned: the pinned DOFs are picked by a
+column-pivoted QR of H0's rows (so H0 restricted to them is invertible and
+the supports are statically determinate), the load is first balanced
+(``f - M phi0 phi0^T f``, zero reactions), the solution then made
+M-orthogonal to H0. With a rigid insert everything is done in the reduced
+coordinates q (``u = T q``). `residual_flexibility` subtracts the kept modes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from .. import tolerances as tol
+from ..linalg import factorize_spd
+
+__all__ = ["contact_flexibility", "residual_flexibility", "ResidualFlexibilityError"]
+
+
+class ResidualFlexibilityError(ValueError):
+    """The residual flexibility is not positive semi-definite (a basis that does
+    not belong to the model, or modes that are not M-orthonormal)."""
+
+
+def contact_flexibility(model, B, *, backend=None) -> np.ndarray:
+    """Inertia-relief elastic flexibility at the contact directions, ``B^T G_e B``.
+
+    Parameters
+    ----------
+    model : FEModel
+        Free body or with a rigid insert.
+    B : sparse or ndarray, shape (n_dofs, n_c)
+        Contact directions (unit normal at each candidate node's DOFs).
+    backend : str, optional
+        Sparse Cholesky backend (`modalsuper.linalg.factorize_spd`).
+
+    Returns
+    -------
+    ndarray, shape (n_c, n_c)
+        Symmetric positive semi-definite, m/N.
+    """
+    K, M = model.reduced()
+    B = sp.csc_matrix(B)
+    Br = np.asarray((B.T @ model.T).T.todense()) if model.T is not None else B.toarray()
+    R0 = np.asarray(model.rigid_modes_reduced(), dtype=np.float64)
+    n_q, n_r = R0.shape
+    # M-orthonormal H0 in q
+    G = R0.T @ (M @ R0)
+    L = sla.cholesky(0.5 * (G + G.T), lower=True)
+    phi0 = sla.solve_triangular(L, R0.T, lower=True).T
+    # pinned DOFs: H0 restricted to them is invertible
+    _, _, piv = sla.qr(phi0.T, mode="economic", pivoting=True)
+    pinned = np.sort(piv[:n_r])
+    free = np.setdiff1d(np.arange(n_q), pinned)
+    Mphi0 = np.asarray(M @ phi0)
+    F = Br - Mphi0 @ (phi0.T @ Br)          # balanced: no reactions at the pins
+    Kff = K[free][:, free].tocsc()
+    fac = factorize_spd(Kff, backend=backend)
+    X = np.zeros((n_q, Br.shape[1]))
+    X[free] = fac.solve(np.ascontiguousarray(F[free]))
+    X -= phi0 @ (Mphi0.T @ X)               # M-orthogonal to H0
+    Gc = Br.T @ X
+    return 0.5 * (Gc + Gc.T)
+
+
+def residual_flexibility(Gc, Wc_el, omega) -> np.ndarray:
+    """``Gc - Wc_el diag(omega^-2) Wc_el^T``, checked PSD and cleaned of rounding.
+
+    Parameters
+    ----------
+    Gc : ndarray, shape (n_c, n_c)
+        `contact_flexibility`, m/N.
+    Wc_el : ndarray, shape (n_c, N)
+        The kept elastic modes at the contact directions (``B^T phi``).
+    omega : ndarray, shape (N,)
+        Their circular frequencies, rad/s (> 0).
+
+    Returns
+    -------
+    ndarray, shape (n_c, n_c)
+        Symmetric PSD, m/N.
+
+    Raises
+    ------
+    ResidualFlexibilityError
+        An eigenvalue below ``-RESIDUAL_PSD_RTOL`` times the largest of Gc.
+    """
+    R = Gc - (Wc_el / omega**2) @ Wc_el.T
+    R = 0.5 * (R + R.T)
+    lam, V = np.linalg.eigh(R)
+    scale = max(float(np.abs(np.linalg.eigvalsh(Gc)).max()), 1e-300)
+    if lam.min() < -tol.RESIDUAL_PSD_RTOL * scale:
+        raise ResidualFlexibilityError(
+            f"the residual flexibility has an eigenvalue {lam.min():.3e} m/N, below "
+            f"-{tol.RESIDUAL_PSD_RTOL:g} of the flexibility's largest {scale:.3e} m/N: the "
+            "modes do not belong to this model (or are not M-orthonormal)")
+    lam = np.maximum(lam, 0.0)
+    return (V * lam) @ V.T

@@ -1,0 +1,525 @@
+"""Unilateral frictionless contact with a rigid wall, through the modal basis.
+
+`solve_contact(basis, wall, model)` finds the contact force of a body moving
+into a rigid plane (Signorini: gap ``g_i >= 0``, force ``lam_i >= 0``,
+``lam_i g_i = 0`` at the candidate nodes), its episodes and balances. The
+force is returned as a `ForceHistories` load, so the response at any time is
+the existing closed form.
+
+Method
+------
+The rigid modes (H0) and N elastic modes stay dynamic; the omitted modes
+enter quasi-statically through the residual flexibility R
+(`modalsuper.contact.flexibility`). The force is piecewise linear on a
+uniform grid of step h anchored at the first touch; every dynamic mode is
+propagated exactly over a step (the kernels' ``A0, A1, A2``, rigid modes as
+their omega -> 0 limit), so the gap at grid time k + 1 is
+
+    g_{k+1} = b_k + D lam_{k+1},   D = Wc diag(beta) Wc^T + R,
+
+with ``beta = A2(h) / h``, Wc the dynamic modes at the contact directions
+and ``b_k`` everything already known. Each step is one small LCP with the
+constant SPD matrix D (`modalsuper.contact.lcp`). The a-priori stability
+number, the spectral radius of ``D^-1 Wc diag(alpha) Wc^T`` with ``alpha =
+A1(h) - A2(h) / h`` (the amplification of a persistent contact's force from
+one step to the next), must be below `tolerances.CONTACT_STABILITY_LIMIT`;
+the step is halved until it is (or, with an explicit ``wall.dt``, refused).
+
+After the force has vanished for a while the body flies freely; the next
+touch of any boundary node near the wall is found from the closed form (a
+rigorous lower bound of every gap, rigid part exact and elastic part bounded
+by the modal amplitudes, then sampling and bisection where the bound does
+not exclude contact) over the requested record, and every further episode is
+solved the same way. Boundary nodes outside the candidates that penetrate
+during a contact widen the candidate set and the solve starts again.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from .. import tolerances as tol
+from ..geometry.validate import boundary_nodes
+from ..loads import ForceHistories
+from ..response import _kernels as kern
+from .flexibility import contact_flexibility, residual_flexibility
+from .lcp import solve_lcp
+from .result import ContactResult, Episode
+from .wall import RigidWall, contact_time_estimate
+
+__all__ = ["solve_contact", "ContactError"]
+
+log = logging.getLogger(__name__)
+
+#: Candidate sets are widened at most this many times.
+MAX_WIDEN = 6
+#: Steps with zero force after which a contact segment ends (and free flight begins).
+LINGER_STEPS = 40
+#: Linearised rigid rotation (rad) past which further episodes are not resolved.
+ROTATION_LIMIT = 0.2
+
+
+class ContactError(ValueError):
+    """The contact problem cannot be solved as posed (the message says why)."""
+
+
+def _step_coefficients(omega, h):
+    """Per mode: c, A0, -w^2 A0 and the force weights alpha/beta of q and v over h."""
+    n = omega.size
+    C = np.empty((7, n))
+    for i, w in enumerate(omega):
+        c, s, a0, a1, a2, _ = kern.trig(float(w), float(h), 0.0, 0.0)
+        C[:, i] = (c, a0, -w * w * a0, a1 - a2 / h, a2 / h, a0 - a1 / h, a1 / h)
+    return C
+
+
+def _dof_rows(nodes, normal, n_dofs):
+    rows = (3 * np.asarray(nodes)[:, None] + np.arange(3)).ravel()
+    cols = np.repeat(np.arange(len(nodes)), 3)
+    vals = np.tile(normal, len(nodes))
+    return sp.csc_matrix((vals, (rows, cols)), shape=(n_dofs, len(nodes)))
+
+
+def _normal_rows(Phi, nodes, normal):
+    """``normal . Phi`` at each node's DOFs: (len(nodes), n_cols)."""
+    nodes = np.asarray(nodes)
+    return sum(normal[k] * Phi[3 * nodes + k] for k in range(3))
+
+
+class _Rigid:
+    """Rigid kinematics from H0 coordinates: centre-of-mass velocity, angular velocity, energies."""
+
+    def __init__(self, model, phi0):
+        T6 = model.rigid_modes()
+        MT6 = model.M @ T6
+        self.I6 = T6.T @ MT6
+        self.G6 = MT6.T @ phi0
+        self.m = model.total_mass
+
+    def velocities(self, qd_r):
+        c = np.linalg.lstsq(self.I6, self.G6 @ qd_r, rcond=None)[0]
+        return c[:3], c[3:]
+
+    def energies(self, qd_r):
+        v, w = self.velocities(qd_r)
+        return 0.5 * self.m * float(v @ v), 0.5 * float(w @ self.I6[3:, 3:] @ w)
+
+
+def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400_000):
+    """Collision of `model` with a rigid wall, solved through `basis`.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        The model's modes (H0 and elastic, M-orthonormal).
+    wall : RigidWall
+    model : FEModel
+        Supplies M (initial conditions, rigid kinematics), K (residual
+        flexibility) and the geometry.
+    t_end : float, optional
+        End of the record, s: further contacts (re-contact after a
+        separation) are searched for and resolved up to this time. Default:
+        until no boundary node can return (the rigorous bound), at most 100
+        contact-time estimates.
+    backend : str, optional
+        Sparse Cholesky backend for the residual flexibility.
+    max_steps : int, optional
+        Limit on contact steps over all episodes.
+
+    Returns
+    -------
+    ContactResult
+
+    Raises
+    ------
+    ContactError
+        The approach velocity is not a free motion of the model, the step
+        cannot be made stable, or the solve does not end within `max_steps`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from modalsuper.fem import FEModel, Material
+    >>> from modalsuper.geometry.structured import box_mesh
+    >>> from modalsuper.modal import ModalBasis
+    >>> from modalsuper.contact import RigidWall, solve_contact
+    >>> model = FEModel.from_body(box_mesh(1.0, 0.1, 0.1, n=(8, 1, 1), order=2),
+    ...                           Material(E=1e6, nu=0.0, rho=1000.0))
+    >>> basis = ModalBasis.compute(model, n_modes=20)
+    >>> res = solve_contact(basis, RigidWall(0.1), model)
+    >>> len(res.episodes), abs(res.energy_after / res.energy_before - 1) < 5e-3
+    (1, True)
+    """
+    if not isinstance(wall, RigidWall):
+        raise TypeError(f"wall must be a RigidWall, got {type(wall).__name__}")
+    n_dofs = model.n_dofs
+    if basis.phi.shape[0] != n_dofs:
+        raise ValueError(f"basis has {basis.phi.shape[0]} DOFs, the model {n_dofs}")
+    if t_end is not None:
+        t_end = float(t_end)
+        if not (np.isfinite(t_end) and t_end > 0):
+            raise ValueError(f"t_end must be a finite time > 0 in s, got {t_end!r}")
+    timings = {}
+    t0 = time.perf_counter()
+    normal = np.asarray(wall.normal)
+    t_est = contact_time_estimate(model, normal)
+    reach = 3.0 * wall.speed * t_est
+    horizon = t_end if t_end is not None else 100.0 * t_est
+    Phi = np.hstack([basis.phi0, basis.phi])
+    n_r = basis.phi0.shape[1]
+    omega_all = np.concatenate([np.zeros(n_r), basis.omega])
+    v0 = wall.initial_velocity(n_dofs)
+    Mv = model.M @ v0
+    qd_init = Phi.T @ Mv
+    r = v0 - basis.phi0 @ qd_init[:n_r]
+    rel = float(np.sqrt(max(r @ (model.M @ r), 0.0) / max(v0 @ Mv, 1e-300)))
+    if rel > 1e-8:
+        raise ContactError(f"the approach velocity -speed * normal = {(-wall.speed * normal)!r} "
+                           f"m/s is not a free rigid motion of this model (relative residual "
+                           f"{rel:.2e} outside H0 = {basis.rigid_labels}); choose a normal "
+                           "along a free motion")
+    qd_init[n_r:] = 0.0  # the elastic modes are M-orthogonal to H0
+    energy_before = 0.5 * float(qd_init @ qd_init)
+    rigid = _Rigid(model, basis.phi0)
+    body = model.body
+    d = wall.plane_offset(body)
+    nb = boundary_nodes(body.cells)
+    g0_nb = body.points[nb] @ normal - d
+    band = nb[g0_nb <= wall.gap + 20.0 * reach]
+    nodes = wall.candidate_nodes(model, reach)
+    timings["setup"] = time.perf_counter() - t0
+    notes = []
+    for widen in range(MAX_WIDEN + 1):
+        out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est,
+                     horizon, rigid, backend, max_steps, timings, notes)
+        extra = out.pop("penetrating")
+        if extra.size == 0:
+            break
+        if widen == MAX_WIDEN:
+            raise ContactError(f"boundary nodes outside the candidates still penetrate the wall "
+                               f"after {MAX_WIDEN} widenings (e.g. nodes {extra[:5].tolist()})")
+        log.info("widening the contact candidates by %d nodes", extra.size)
+        nodes = np.union1d(nodes, extra)
+    t1 = time.perf_counter()
+    B = _dof_rows(nodes, normal, n_dofs)
+    load = ForceHistories(B, out["t"], out["force"])
+    # the energy after, from every mode of the basis driven by the found force
+    t_sep = out["episodes"][-1].t_end if out["episodes"] else 0.0
+    from ..response.modal import modal_response
+    resp = modal_response(basis, load, [t_sep + 0.0], q_init=np.zeros_like(qd_init),
+                          qd_init=qd_init, derivatives=(0, 1))
+    q, v = resp.q[:, 0], resp.qd[:, 0]
+    energy_after = 0.5 * float(v @ v + (omega_all * q) @ (omega_all * q))
+    timings["energy"] = time.perf_counter() - t1
+    timings["total"] = time.perf_counter() - t0
+    info = dict(timings_s=timings, n_widen=widen, t_estimate=t_est, notes=notes,
+                n_steps=int(out["t"].size), residual_backend=out["backend"])
+    return ContactResult(
+        wall=wall, nodes=nodes, t=out["t"], force=out["force"], load=load, v0=v0,
+        episodes=tuple(out["episodes"]), energy_before=energy_before,
+        energy_after=energy_after, work=energy_after - energy_before,
+        max_penetration=out["pen"], max_penetration_mid=out["pen_mid"],
+        stability=out["rho"], dt=out["h"], n_modes_contact=out["N"],
+        residual_size=out["r_size"], residual_flexibility=out["R"], energy_history=out["energy"], info=info)
+
+
+def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est):
+    """Step h, dynamic elastic modes N, residual R, D and the stability number."""
+    h = wall.dt if wall.dt is not None else t_est / tol.CONTACT_STEPS_PER_ESTIMATE
+    omega_el = omega_all[n_r:]
+    for _ in range(12):
+        if wall.n_modes_contact is not None:
+            N = min(wall.n_modes_contact, omega_el.size)
+        else:
+            N = int(np.count_nonzero(omega_el * h <= tol.CONTACT_OMEGA_H_MAX))
+        R = residual_flexibility(Gc, Wc[:, n_r:n_r + N], omega_el[:N])
+        dyn = np.arange(n_r + N)
+        C = _step_coefficients(omega_all[dyn], h)
+        Wd = Wc[:, dyn]
+        D = (Wd * C[4]) @ Wd.T + R
+        E = (Wd * C[3]) @ Wd.T
+        D = 0.5 * (D + D.T)
+        try:
+            ev = sla.eigh(0.5 * (E + E.T), D, eigvals_only=True)
+        except sla.LinAlgError as exc:
+            raise ContactError(f"the contact matrix D is not positive definite ({exc}); "
+                               "the candidates may include nodes the modes cannot move") from None
+        rho = float(np.abs(ev).max())
+        if rho <= tol.CONTACT_STABILITY_LIMIT:
+            return h, N, R, D, C, rho
+        if wall.dt is not None:
+            raise ContactError(f"the contact step dt={wall.dt!r} s is unstable: stability number "
+                               f"{rho:.3g} > {tol.CONTACT_STABILITY_LIMIT} (N = {N} dynamic "
+                               f"modes); use dt <= {wall.dt / 2:.3g} s or leave dt unset")
+        h /= 2.0
+    raise ContactError(f"no stable contact step down to h = {h:.3g} s (stability number "
+                       f"{rho:.3g}); the residual flexibility may be missing modes")
+
+
+def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est, horizon,
+           rigid, backend, max_steps, timings, notes):
+    normal = np.asarray(wall.normal)
+    t0 = time.perf_counter()
+    B = _dof_rows(nodes, normal, model.n_dofs)
+    Gc = contact_flexibility(model, B, backend=backend)
+    timings["residual_flexibility"] = timings.get("residual_flexibility", 0.0) + \
+        time.perf_counter() - t0
+    t1 = time.perf_counter()
+    Wc = _normal_rows(Phi, nodes, normal)
+    g0c = model.body.points[nodes] @ normal - d
+    h, N, R, D, C, rho = _choose_step(wall, Gc, Wc, omega_all, n_r, t_est)
+    n_dyn = n_r + N
+    Wd = Wc[:, :n_dyn]
+    Wn = Wc[:, n_dyn:]                   # quasi-static modes: their free motion is known
+    other = np.setdiff1d(band, nodes)
+    Wo = _normal_rows(Phi, other, normal)
+    g0o = model.body.points[other] @ normal - d
+    # mid-step weights of f_k and f_{k+1}: q(h/2) = c q + A0 v + f_k (A1 - A2/h) + f_{k+1} A2/h
+    a = [kern.trig(float(w), 0.5 * h, 0.0, 0.0) for w in omega_all[:n_dyn]]
+    mid_fk = np.array([x[3] - x[4] / h for x in a])
+    mid_fk1 = np.array([x[4] / h for x in a])
+    mid_c = np.array([x[0] for x in a])
+    mid_a0 = np.array([x[2] for x in a])
+    Dfac = sla.cho_factor(D)
+    timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
+    t2 = time.perf_counter()
+
+    q = np.zeros(omega_all.size)
+    v = qd_init.copy()
+    t = 0.0
+    T_all, F_all, episodes, E_hist = [], [], [], []
+    pen = pen_mid = 0.0
+    pen_scale = wall.speed * t_est
+    penetrating = np.zeros(0, dtype=np.int64)
+    n_steps = 0
+    while True:
+        t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d, Phi,
+                              omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
+        if t_touch is None:
+            break
+        theta = float(np.linalg.norm(_rotation_angle(q[:n_r] + (t_touch - t) * v[:n_r], rigid)))
+        if theta > ROTATION_LIMIT:
+            notes.append(f"the linearised body returns to the wall at t = {t_touch:.4g} s, when "
+                         f"its linearised rigid rotation is {theta:.3g} rad > {ROTATION_LIMIT} "
+                         "rad: beyond the linear theory, that contact is not resolved")
+            break
+        q, v = _free(q, v, omega_all, t_touch - t)
+        t = t_touch
+        # one contact segment on a grid anchored at the touch
+        qd_, vd_ = q[:n_dyn].copy(), v[:n_dyn].copy()
+        qn0, vn0 = q[n_dyn:].copy(), v[n_dyn:].copy()
+        lam = np.zeros(nodes.size)
+        active = np.zeros(nodes.size, dtype=bool)
+        ts, fs = [t], [lam.copy()]
+        E_hist.append(_energies(t, qd_, vd_, omega_all[:n_dyn], lam, R, rigid, n_r))
+        zero_run, k = 0, 0
+        while zero_run < LINGER_STEPS:
+            k += 1
+            n_steps += 1
+            if n_steps > max_steps:
+                raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
+                                   f"of {h:.3g} s")
+            fk = Wd.T @ lam
+            qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
+            vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
+            qn, _ = _free(qn0, vn0, omega_all[n_dyn:], k * h)
+            b = g0c + Wd @ qf + Wn @ qn
+            lam_new, active, _ = solve_lcp(D, b, active)
+            fk1 = Wd.T @ lam_new
+            q_new = qf + C[4] * fk1
+            v_new = vf + C[6] * fk1
+            g = b + D @ lam_new
+            pen = max(pen, float(-g.min()))
+            # mid-step gap (force linear over the step)
+            qm = mid_c * qd_ + mid_a0 * vd_ + mid_fk * fk + mid_fk1 * fk1
+            qnm, _ = _free(qn0, vn0, omega_all[n_dyn:], (k - 0.5) * h)
+            gm = g0c + Wd @ qm + Wn @ qnm + R @ (0.5 * (lam + lam_new))
+            pen_mid = max(pen_mid, float(-gm.min()))
+            if other.size:
+                go = g0o + Wo[:, :n_dyn] @ q_new + Wo[:, n_dyn:] @ qn
+                bad = go < -tol.PENETRATION_RTOL * pen_scale
+                if bad.any():
+                    penetrating = np.union1d(penetrating, other[bad])
+            qd_, vd_, lam = q_new, v_new, lam_new
+            t_k = t + k * h
+            ts.append(t_k)
+            fs.append(lam.copy())
+            E_hist.append(_energies(t_k, qd_, vd_, omega_all[:n_dyn], lam, R, rigid, n_r))
+            zero_run = zero_run + 1 if not lam.any() else 0
+        if penetrating.size:
+            break
+        # back to the full state: the quasi-static modes by their free motion plus the
+        # (small) response to the segment's force, exactly
+        t_seg_end = ts[-1]
+        seg_t = np.array(ts)
+        seg_f = np.array(fs).T
+        qn_end, vn_end = _forced_quasi_static(qn0, vn0, omega_all[n_dyn:], Wn, seg_t, seg_f)
+        q = np.concatenate([qd_, qn_end])
+        v = np.concatenate([vd_, vn_end])
+        t = t_seg_end
+        T_all.append(seg_t)
+        F_all.append(seg_f)
+        episodes.extend(_episodes(seg_t, seg_f, v[:n_r], rigid, h))
+    timings["stepping"] = timings.get("stepping", 0.0) + time.perf_counter() - t2
+    if T_all:
+        tt = np.concatenate(T_all)
+        ff = np.concatenate(F_all, axis=1)
+    else:
+        tt, ff = np.array([0.0, h]), np.zeros((nodes.size, 2))
+    energy = {k: np.array([e[i] for e in E_hist]) for i, k in
+              enumerate(("t", "rigid_translation", "rigid_rotation", "elastic"))} if E_hist else {}
+    return dict(t=tt, force=ff, episodes=episodes, pen=pen, pen_mid=pen_mid, rho=rho, h=h, N=N,
+                r_size=float(np.linalg.eigvalsh(R).max()) if R.size else 0.0, R=R, energy=energy,
+                penetrating=penetrating, backend=backend)
+
+
+def _free(q, v, omega, tau):
+    """Free motion of modes over tau (exact; omega = 0 included)."""
+    tau = float(tau)
+    wt = omega * tau
+    c = np.cos(wt)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a0 = np.where(omega > 0, np.sin(wt) / np.where(omega > 0, omega, 1.0), tau)
+    return c * q + a0 * v, -omega * omega * a0 * q + c * v
+
+
+def _forced_quasi_static(q0, v0, omega, Wn, t, f):
+    """State at t[-1] of modes driven by ``Wn^T f`` (piecewise linear), from (q0, v0) at t[0]."""
+    if omega.size == 0:
+        return q0, v0
+    fb = np.ascontiguousarray(Wn.T @ f)
+    tb = np.ascontiguousarray(t - t[0])
+    Qb = np.zeros((omega.size, tb.size))
+    Vb = np.zeros((omega.size, tb.size))
+    kern.breakpoint_states(np.ascontiguousarray(omega), tb, fb, Qb, Vb)
+    qf, vf = _free(q0, v0, omega, tb[-1])
+    return qf + Qb[:, -1], vf + Vb[:, -1]
+
+
+def _energies(t, q, v, omega, lam, R, rigid, n_r):
+    tr, rot = rigid.energies(v[:n_r])
+    el = 0.5 * float(v[n_r:] @ v[n_r:] + (omega[n_r:] * q[n_r:]) @ (omega[n_r:] * q[n_r:]))
+    return t, tr, rot, el + 0.5 * float(lam @ R @ lam)
+
+
+def _rotation_angle(q_r, rigid):
+    c = np.linalg.lstsq(rigid.I6, rigid.G6 @ q_r, rcond=None)[0]
+    return c[3:]
+
+
+def _episodes(t, f, qd_r_after, rigid, h):
+    """Maximal runs of positive total force on a segment's grid."""
+    total = f.sum(axis=0)
+    pos = total > 0
+    out = []
+    k = 0
+    K = t.size
+    while k < K:
+        if not pos[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < K and pos[j + 1]:
+            j += 1
+        a, b = max(k - 1, 0), min(j + 1, K - 1)   # the force ramps from/to zero at a and b
+        seg = slice(a, b + 1)
+        J = float(np.trapezoid(total[seg], t[seg]))
+        out.append([float(t[a]), float(t[b]), J, float(total[seg].max())])
+        k = j + 1
+    vc, w = rigid.velocities(qd_r_after)
+    # velocities are known at the segment end; episodes within one segment share them
+    return [Episode(a, b, J, pk, vc.copy(), w.copy()) for a, b, J, pk in out]
+
+
+def _next_touch(q, v, t, horizon, points, band, normal, d, Phi, omega, *, slack):
+    """First time in (t, horizon] at which a boundary node of `band` reaches the wall, or None.
+
+    Free motion from (q, v) at t. A node is excluded on an interval when the
+    lower bound of its gap (rigid part exact, elastic part minus the sum of
+    |normal . phi_j| times the modal amplitude) is positive there; elsewhere
+    the gaps are sampled at 1/20 of the fastest period and bisected.
+    """
+    if t >= horizon:
+        return None
+    W = _normal_rows(Phi, band, normal)
+    g0 = points[band] @ normal - d + slack   # detection: a touch is a gap below -slack
+    el = omega > 0
+    amp = np.zeros(omega.size)
+    amp[el] = np.hypot(q[el], v[el] / omega[el])
+    e = np.abs(W[:, el]) @ amp[el]
+    r0 = g0 + W[:, ~el] @ q[~el]
+    s = W[:, ~el] @ v[~el]
+    lb0 = r0 - e
+    # earliest time the lower bound can reach zero
+    t_lb = np.full(band.size, np.inf)
+    t_lb[lb0 <= 0] = 0.0
+    m = (lb0 > 0) & (s < 0)
+    t_lb[m] = lb0[m] / -s[m]
+    t_first = t + float(t_lb.min())
+    if not np.isfinite(t_first) or t_first > horizon:
+        return None
+    f_top = float(omega.max()) / (2 * np.pi) if omega.size else 0.0
+    dts = 1.0 / (20.0 * f_top) if f_top > 0 else (horizon - t) / 1000.0
+    speed = np.abs(s) + np.abs(W[:, el]) @ (amp[el] * omega[el])
+    ta = max(t_first, t)
+    chunk = 2048
+    while ta < horizon:
+        tb_ = min(ta + chunk * dts, horizon)
+        ts = np.linspace(ta, tb_, max(int(round((tb_ - ta) / dts)), 1) + 1)
+        live = np.flatnonzero(t + t_lb <= tb_)
+        if live.size:
+            gq = _gaps(q, v, omega, ts - t, W[live], g0[live])
+            neg = np.flatnonzero((gq < 0).any(axis=0))
+            # certified clear: the gap cannot dip below zero between samples
+            dip = 0.5 * (gq[:, 1:] + gq[:, :-1]) - 0.5 * speed[live, None] * np.diff(ts)
+            unsure = np.flatnonzero((dip <= 0).any(axis=0))
+            first = None
+            if neg.size:
+                first = int(neg[0])
+            if unsure.size and (first is None or unsure[0] < first - 1):
+                # refine the first unsure interval finely
+                for j in unsure:
+                    if first is not None and j >= first - 1:
+                        break
+                    sub = np.linspace(ts[j], ts[j + 1], 17)
+                    gs = _gaps(q, v, omega, sub - t, W[live], g0[live])
+                    if (gs < 0).any():
+                        kk = int(np.flatnonzero((gs < 0).any(axis=0))[0])
+                        return _bisect(q, v, omega, t, sub[kk - 1], sub[kk], W[live],
+                                       g0[live] - slack)
+            if first is not None:
+                if first == 0:
+                    hi = ts[0] if ts[0] > t else ts[0] + dts
+                    return _bisect(q, v, omega, t, t, hi, W[live], g0[live] - slack)
+                return _bisect(q, v, omega, t, ts[first - 1], ts[first], W[live],
+                               g0[live] - slack)
+        ta = tb_
+    return None
+
+
+def _gaps(q, v, omega, tau, W, g0):
+    wt = np.outer(omega, tau)
+    c = np.cos(wt)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a0 = np.where(omega[:, None] > 0, np.sin(wt) / np.where(omega > 0, omega, 1.0)[:, None],
+                      tau[None, :])
+    Q = c * q[:, None] + a0 * v[:, None]
+    return g0[:, None] + W @ Q
+
+
+def _bisect(q, v, omega, t, a, b, W, g0):
+    """The first zero of min gap in [a, b] (gap >= 0 at a, < 0 at b), to rounding."""
+    for _ in range(80):
+        mid = 0.5 * (a + b)
+        if mid <= a or mid >= b:
+            break
+        if _gaps(q, v, omega, np.array([mid - t]), W, g0).min() < 0:
+            b = mid
+        else:
+            a = mid
+    return float(a)
