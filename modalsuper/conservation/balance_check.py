@@ -1,0 +1,365 @@
+"""The balance check: conservation after the pulse, and the change across it against the load.
+
+`balance(model, basis, load, response)` checks, by the modal and the nodal
+route (`modalsuper.conservation.quantities`), that after the pulse the energy
+and the momenta are constant, that the energy changed by the work of the load
+and the momenta by its impulse and the moment of the impulse
+(`modalsuper.conservation.work`), and returns every number in a `Balance`.
+
+Constrained bodies
+------------------
+A rigid insert (`RigidInsert`) holds some whole-body motions: only the rigid
+motions it leaves free (`FEModel.rigid_modes_free`, coefficients C on the six
+generators) are conserved, ``C^T (change - applied) = 0``. The rest of
+``change - applied`` is the impulse of the constraint's reaction, reported by
+`balance` as ``reaction`` instead of being counted as an error (for the
+paper's x-only block: the y and z impulses and all three moments).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Tuple
+
+import numpy as np
+
+from .. import tolerances as tol
+from ..conventions import MOTIONS
+from ..loads import Load
+from ..modal.basis import mode_positions
+from ..response.modal import modal_response
+from .quantities import modal_coordinates, momentum_coefficients, rigid_motions, total_energy
+from .work import Work, applied_impulse, applied_moment, applied_work, check_load
+
+__all__ = ["Balance", "balance"]
+
+log = logging.getLogger(__name__)
+
+
+# -- the balance ---------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Balance:
+    """Conservation after the pulse and the balance with the load, by two routes.
+
+    Six-vectors are ``[x, y, z, rx, ry, rz]``: linear momentum (kg m/s) or
+    impulse (N s), then angular momentum about the centre of mass (kg m^2/s)
+    or moment of the impulse (N m s). Errors are dimensionless (see the
+    scales below); each ``ok_*`` compares one with its tolerance in
+    `modalsuper.tolerances`.
+
+    Attributes
+    ----------
+    t_start, t_end : float
+        Start and end of the pulse, s.
+    t : ndarray, shape (n_c,)
+        The checked times: ``t_end`` and then the response's times after it, s.
+    energy : ndarray, shape (n_c,)
+        Modal total energy at `t`, J.
+    energy_before : float
+        Energy at t = 0 (modal), J.
+    work : Work
+        Work of the load over the pulse (`applied_work`).
+    momentum : ndarray, shape (6, n_c)
+        Modal momenta at `t`.
+    momentum_before : ndarray, shape (6,)
+        Modal momenta at t = 0.
+    applied : ndarray, shape (6,)
+        Impulse and moment of the impulse of the load (`applied_impulse`,
+        `applied_moment`).
+    residual : ndarray, shape (6, n_c)
+        ``momentum - momentum_before - applied``, its part in the free
+        directions (the part that must vanish).
+    reaction : ndarray, shape (6, n_c)
+        The rest of ``momentum - momentum_before - applied``: the impulse of
+        the constraint's reaction up to each time (N s, N m s). Zero for a
+        free body; for the paper's x-only insert its x entry is 0 and the
+        others are whatever the insert held.
+    free, held : tuple of str
+        Free motions of the constraint (all six for a free body) and the
+        generators ``MOTIONS`` not in their span.
+    t_nodal : ndarray, shape (n_n,)
+        Times of the nodal route: 0, ``t_end`` and up to `n_nodal` of `t`.
+    energy_nodal : ndarray, shape (n_n,)
+        ``1/2 v^T M v + 1/2 u_e^T K u_e``, J.
+    momentum_nodal : ndarray, shape (6, n_n)
+        ``R^T M v``.
+    energy_scale : float
+        ``max(|energy_before|, max |energy|)``, J.
+    momentum_scale : float
+        ``max(|J|, |P_before|, max |P|)``, kg m/s.
+    angular_scale : float
+        ``max(|moment|, |L_before|, max |L|, ell momentum_scale)``, kg m^2/s,
+        with ell the rms distance of the mass from the centre of mass, m.
+    energy_drift : float
+        ``max |E(t) - E(t_end)| / energy_scale`` over both routes.
+    momentum_error : float
+        ``max |linear part of residual| / momentum_scale`` over both routes.
+    angular_momentum_error : float
+        ``max |angular part of residual| / angular_scale`` over both routes.
+    work_error : float
+        ``|energy_before + work - E(t_end)| / energy_scale``, worst route.
+    route_error : float
+        Largest difference of the modal and nodal routes (energy, momenta and
+        work at the common times, each divided by its scale).
+    ok_energy, ok_momentum, ok_angular_momentum, ok_work, ok_routes : bool
+        ``energy_drift <= BALANCE_ENERGY_RTOL``, ``momentum_error <=
+        BALANCE_MOMENTUM_RTOL``, ``angular_momentum_error <=
+        BALANCE_MOMENTUM_RTOL``, ``work_error <= BALANCE_WORK_RTOL``,
+        ``route_error <= BALANCE_ROUTE_RTOL``.
+    """
+
+    t_start: float
+    t_end: float
+    t: np.ndarray
+    energy: np.ndarray
+    energy_before: float
+    work: Work
+    momentum: np.ndarray
+    momentum_before: np.ndarray
+    applied: np.ndarray
+    residual: np.ndarray
+    reaction: np.ndarray
+    free: Tuple[str, ...]
+    held: Tuple[str, ...]
+    t_nodal: np.ndarray
+    energy_nodal: np.ndarray
+    momentum_nodal: np.ndarray
+    energy_scale: float
+    momentum_scale: float
+    angular_scale: float
+    energy_drift: float
+    momentum_error: float
+    angular_momentum_error: float
+    work_error: float
+    route_error: float
+    ok_energy: bool
+    ok_momentum: bool
+    ok_angular_momentum: bool
+    ok_work: bool
+    ok_routes: bool
+
+    @property
+    def ok(self) -> bool:
+        """All checks pass."""
+        return (self.ok_energy and self.ok_momentum and self.ok_angular_momentum
+                and self.ok_work and self.ok_routes)
+
+    def summary(self) -> str:
+        """One line per check: value, tolerance, pass or FAIL."""
+        rows = [("energy drift", self.energy_drift, tol.BALANCE_ENERGY_RTOL, self.ok_energy),
+                ("momentum - impulse", self.momentum_error, tol.BALANCE_MOMENTUM_RTOL,
+                 self.ok_momentum),
+                ("angular momentum - moment", self.angular_momentum_error,
+                 tol.BALANCE_MOMENTUM_RTOL, self.ok_angular_momentum),
+                ("work - energy change", self.work_error, tol.BALANCE_WORK_RTOL, self.ok_work),
+                ("modal vs nodal", self.route_error, tol.BALANCE_ROUTE_RTOL, self.ok_routes)]
+        out = [f"{name:27s} {val:.3e} (tol {lim:.0e}) {'ok' if good else 'FAIL'}"
+               for name, val, lim, good in rows]
+        if self.held:
+            worst = np.abs(self.reaction).max(axis=1)
+            out.append("reaction impulse (held " + ", ".join(self.held) + "): max |.| " + ", ".join(
+                f"{m}={worst[MOTIONS.index(m)]:.4g}" for m in self.held))
+        return "\n".join(out)
+
+
+def _columns(basis, pos):
+    """``[phi0, phi[:, pos]]`` as a function applying it to coefficient arrays."""
+    r = basis.phi0.shape[1]
+    full = pos.size == basis.omega.size and np.array_equal(pos, np.arange(pos.size))
+    phi = basis.phi if full else basis.phi[:, pos]
+
+    def apply(c):
+        return basis.phi0 @ c[:r] + phi @ c[r:]
+    return apply
+
+
+
+def _free_projector(model, scales):
+    """Projector onto the free directions in scaled momentum space, and the labels."""
+    if model.constraint is None:
+        return np.eye(6), MOTIONS, ()
+    C = model.constraint.rigid_coefficients(model.center_of_mass)  # (6, n_free)
+    Q, _ = np.linalg.qr(scales[:, None] * C)
+    P = Q @ Q.T
+    held = tuple(m for k, m in enumerate(MOTIONS)
+                 if np.linalg.norm(P[:, k] - np.eye(6)[:, k]) > 1e-12)
+    return P, model.constraint.free, held
+
+
+def _subset(n, k):
+    """Up to k indices spread over range(n), first and last included."""
+    if k >= n:
+        return np.arange(n)
+    return np.unique(np.round(np.linspace(0, n - 1, k)).astype(np.int64))
+
+
+def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
+            work_points=None) -> Balance:
+    """Check conservation after the pulse and the balance with the applied load.
+
+    For t after the pulse: the energy equals its value at the end of the pulse,
+    and that value is the energy at t = 0 plus the work of the load; the
+    momenta equal their values at t = 0 plus the impulse and its moment
+    (only in the free directions for a constrained body; the rest is
+    reported as the constraint's reaction). Every quantity is computed from
+    the modal coordinates and, at a subset of times, from reconstructed nodal
+    fields; the two routes must agree.
+
+    The state at the end of the pulse is re-evaluated from the closed form
+    (the response's initial conditions, the load's piecewise-linear history);
+    the response's own times after the pulse are then checked against it.
+
+    Parameters
+    ----------
+    model : FEModel
+    basis : ModalBasis
+        The basis of the response.
+    load : Load
+        The applied load (its F must be the one of the response).
+    response : ModalResponse
+        With q and qd, and at least one time at or after the end of the pulse.
+    n_nodal : int, optional
+        Number of the response's post-pulse times at which nodal fields are
+        reconstructed (besides t = 0 and the end of the pulse), >= 1.
+    max_error : float, optional
+        As given to `modal_response` (the history's interpolation bound).
+    work_points : int, optional
+        Gauss points per sub-interval of the work quadrature (`applied_work`).
+
+    Returns
+    -------
+    Balance
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from modalsuper.conservation import balance
+    >>> from modalsuper.fem.model import FEModel, Material
+    >>> from modalsuper.geometry.structured import box_mesh
+    >>> from modalsuper.loads import WallImpact
+    >>> from modalsuper.modal.basis import ModalBasis
+    >>> from modalsuper.response.modal import modal_response
+    >>> body = box_mesh(1.0, 0.3, 0.3, n=(4, 1, 1), order=2)
+    >>> body = body.with_node_sets(wall_patch=np.flatnonzero(body.points[:, 0] == 0))
+    >>> model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))
+    >>> basis = ModalBasis.compute(model, n_modes=20)
+    >>> load, v0 = WallImpact(speed=1.0).build(model)
+    >>> t = np.linspace(0.0, 0.5, 11)
+    >>> r = modal_response(basis, load, t, v0=v0, model=model)
+    >>> b = balance(model, basis, load, r)
+    >>> b.ok, bool(np.isclose(b.momentum[0, -1], model.total_mass))  # bounced at 1 m/s
+    (True, True)
+    """
+    check_load(model, load)
+    q, qd = modal_coordinates(response)
+    if basis.phi0.shape[1] != response.n_rigid or basis.phi.shape[0] != model.n_dofs:
+        raise ValueError(f"basis and response disagree: basis has {basis.phi0.shape[1]} rigid "
+                         f"modes over {basis.phi.shape[0]} DOFs, the response "
+                         f"{response.n_rigid} rigid rows, the model {model.n_dofs} DOFs")
+    if int(n_nodal) != n_nodal or n_nodal < 1:
+        raise ValueError(f"n_nodal must be a positive integer, got {n_nodal!r}")
+    numbers = np.asarray(response.mode_numbers)
+    pos = mode_positions(basis, numbers)
+    fields = _columns(basis, pos)
+    nz = np.flatnonzero(load.F)
+    p = np.concatenate([basis.phi0[nz].T @ load.F[nz], basis.phi[nz][:, pos].T @ load.F[nz]])
+    p_scale = max(float(np.abs(p).max(initial=0.0)), float(np.abs(response.p).max(initial=0.0)))
+    if np.abs(p - response.p).max(initial=0.0) > 1e-12 * p_scale:
+        raise ValueError("load.F does not match the response: its participations phi^T F "
+                         "differ from response.p (the response was computed for another "
+                         "spatial load, or with another basis)")
+    pl = load.history.piecewise_linear(max_error=max_error)
+    t_start, t_end = float(pl.t[0]), float(pl.t[-1])
+    after = np.flatnonzero(response.t >= t_end)
+    if after.size == 0:
+        raise ValueError(f"the response has no time at or after the end of the pulse "
+                         f"t_end={t_end!r} s (its times span {response.t.min()!r}.."
+                         f"{response.t.max()!r} s): nothing to check after the pulse")
+    after = after[np.argsort(response.t[after], kind="stable")]
+
+    # the state at the end of the pulse, from the closed form
+    end = modal_response(basis, Load(load.F, pl), [t_end], q_init=response.q_init,
+                         qd_init=response.qd_init, modes=numbers, derivatives=(0, 1))
+    t = np.concatenate([[t_end], response.t[after]])
+    Q = np.column_stack([end.q[:, 0], q[:, after]])
+    Qd = np.column_stack([end.qd[:, 0], qd[:, after]])
+    w2 = (response.omega_all**2)[:, None]
+    energy = 0.5 * np.einsum("it,it->t", Qd, Qd) + 0.5 * np.einsum("it,it->t", w2 * Q, Q)
+    q0, v0 = response.q_init, response.qd_init
+    energy_before = 0.5 * float(v0 @ v0) + 0.5 * float((w2[:, 0] * q0) @ q0)
+    G = momentum_coefficients(model, basis, numbers)
+    momentum = G @ Qd
+    momentum_before = G @ v0
+    applied = np.concatenate([applied_impulse(model, load), applied_moment(model, load)])
+
+    # nodal route: t = 0, t_end, and a subset of the checked times after it
+    sub = 1 + _subset(after.size, int(n_nodal))
+    t_nodal = np.concatenate([[0.0], t[[0]], t[sub]])
+    Cq = np.column_stack([q0, Q[:, 0], Q[:, sub]])
+    Cv = np.column_stack([v0, Qd[:, 0], Qd[:, sub]])
+    U, V = fields(Cq), fields(Cv)
+    energy_nodal = total_energy(model, U, V, basis.phi0)
+    R, MR = rigid_motions(model)
+    momentum_nodal = MR.T @ V
+    work = applied_work(basis, load, response, max_error=max_error, points=work_points)
+
+    # scales
+    m = model.total_mass
+    ell = math.sqrt(float(np.einsum("ij,ij->", R[:, 3:], MR[:, 3:])) / (2.0 * m))
+    e_scale = max(abs(energy_before), float(np.abs(energy).max()),
+                  float(np.abs(energy_nodal).max()))
+    e_scale = e_scale if e_scale > 0 else 1.0
+    allm = np.column_stack([momentum, momentum_before, momentum_nodal, applied])
+    s_p = float(np.linalg.norm(allm[:3], axis=0).max())
+    s_p = s_p if s_p > 0 else 1.0
+    s_l = max(float(np.linalg.norm(allm[3:], axis=0).max()), ell * s_p)
+    scales = np.array([s_p] * 3 + [s_l] * 3)
+
+    # free and held directions, in the scaled six-space
+    Pf, free, held = _free_projector(model, scales)
+
+    def split(change):
+        if model.constraint is None:
+            return change, np.zeros_like(change)
+        d = change / scales[:, None]
+        return scales[:, None] * (Pf @ d), scales[:, None] * ((np.eye(6) - Pf) @ d)
+
+    residual, reaction = split(momentum - momentum_before[:, None] - applied[:, None])
+    change_n = momentum_nodal[:, 1:] - momentum_nodal[:, [0]] - applied[:, None]
+    residual_n, _ = split(change_n)
+    res_all = np.column_stack([residual, residual_n])
+    momentum_error = float(np.linalg.norm(res_all[:3], axis=0).max()) / s_p
+    angular_error = float(np.linalg.norm(res_all[3:], axis=0).max()) / s_l
+
+    drift = max(float(np.abs(energy - energy[0]).max()),
+                float(np.abs(energy_nodal[1:] - energy_nodal[1]).max())) / e_scale
+    work_error = max(abs(energy_before + work.modal - energy[0]),
+                     abs(energy_nodal[0] + work.nodal - energy_nodal[1])) / e_scale
+    common = np.concatenate([[0], sub])
+    E_modal_common = np.concatenate([[energy_before], energy[common]])
+    P_modal_common = np.column_stack([momentum_before, momentum[:, common]])
+    route = max(float(np.abs(E_modal_common - energy_nodal).max()) / e_scale,
+                float(np.abs((P_modal_common - momentum_nodal) / scales[:, None]).max()),
+                abs(work.modal - work.nodal) / e_scale)
+
+    for a in (t, energy, momentum, momentum_before, applied, residual, reaction, t_nodal,
+              energy_nodal, momentum_nodal):
+        a.setflags(write=False)
+    out = Balance(
+        t_start=t_start, t_end=t_end, t=t, energy=energy, energy_before=energy_before,
+        work=work, momentum=momentum, momentum_before=momentum_before, applied=applied,
+        residual=residual, reaction=reaction, free=tuple(free), held=held, t_nodal=t_nodal,
+        energy_nodal=energy_nodal, momentum_nodal=momentum_nodal, energy_scale=e_scale,
+        momentum_scale=s_p, angular_scale=s_l, energy_drift=drift,
+        momentum_error=momentum_error, angular_momentum_error=angular_error,
+        work_error=work_error, route_error=route,
+        ok_energy=bool(drift <= tol.BALANCE_ENERGY_RTOL),
+        ok_momentum=bool(momentum_error <= tol.BALANCE_MOMENTUM_RTOL),
+        ok_angular_momentum=bool(angular_error <= tol.BALANCE_MOMENTUM_RTOL),
+        ok_work=bool(work_error <= tol.BALANCE_WORK_RTOL),
+        ok_routes=bool(route <= tol.BALANCE_ROUTE_RTOL),
+    )
+    log.info("conservation balance:\n%s", out.summary())
+    return out
