@@ -170,3 +170,18 @@ def test_horse_wall_scene_runs_and_bounces(tmp_path):
     # before the impact every sensor moves at -0.1 m/s along x
     np.testing.assert_allclose(sig.values[:, 0, 0], -0.1, rtol=1e-12)
     assert res.truncation["effective_mass_kept"]["x"] == pytest.approx(1.0, rel=1e-12)
+    # the wall is a contact: it does no work, and the horse leaves it along +x
+    c = res.contact
+    assert abs(c.energy_after / c.energy_before - 1) <= 1e-2
+    assert 0 < c.rebound_velocity[0] <= 0.1
+    path = write_results(res, tmp_path / "out")
+    with h5py.File(path) as f:
+        assert f["contact/episodes"].shape == (len(c.episodes), 3)
+        assert f["contact"].attrs["energy_after"] == pytest.approx(c.energy_after)
+        np.testing.assert_allclose(f["contact/force"][:], c.total_force)
+    # the prescribed pulse stays available under its own name
+    d["load"] = {"kind": "pulse", "speed": 0.1, "restitution": 1.0}
+    res = run_scene(Scene.from_dict(d), cache=True, cache_dir=tmp_path)
+    assert res.contact is None
+    with pytest.raises(SceneError, match=r"unknown key\(s\) \['restitution'\] in \[load\]"):
+        Scene.from_dict({**d, "load": {"kind": "wall", "speed": 0.1, "restitution": 1.0}})

@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import tolerances as tol
 
-__all__ = ["run_scene", "RunResult", "write_results"]
+__all__ = ["run_scene", "RunResult", "write_results", "write_contact"]
 
 log = logging.getLogger(__name__)
 
@@ -52,6 +52,8 @@ class RunResult:
     timings_s : dict
     info : dict
         Solver and response information.
+    contact : ContactResult or None
+        The collision, for ``[load] kind = "wall"``.
     """
 
     signals: dict
@@ -61,6 +63,7 @@ class RunResult:
     truncation: dict
     timings_s: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    contact: object = None
 
 
 def _build_body(spec):
@@ -85,12 +88,19 @@ def _build_body(spec):
     return getattr(shapes, spec["shape"])(**kw)
 
 
-def _build_load(spec, model):
+def _build_load(spec, model, basis, t_end):
+    """(load, v0, contact): the load, the initial velocity and the ContactResult (or None)."""
     from .. import loads
+    from ..contact import RigidWall, solve_contact
 
     if spec["kind"] == "wall":
+        kw = {k: spec[k] for k in ("normal", "gap", "candidates", "dt", "n_modes_contact")
+              if k in spec}
+        contact = solve_contact(basis, RigidWall(speed=spec["speed"], **kw), model, t_end=t_end)
+        return contact.load, contact.v0, contact
+    if spec["kind"] == "pulse":
         kw = {k: spec[k] for k in ("restitution", "duration", "shape", "patch") if k in spec}
-        return loads.WallImpact(speed=spec["speed"], **kw).build(model)
+        return (*loads.WallImpact(speed=spec["speed"], **kw).build(model), None)
     body = model.body
     if "point" in spec:
         spatial = loads.PointForce(spec["point"])
@@ -109,13 +119,33 @@ def _build_load(spec, model):
     else:
         hist = loads.history(spec.get("shape", "half-sine"), spec.get("start", 0.0),
                              spec["duration"], impulse=spec.get("impulse"), peak=spec.get("peak"))
-    return loads.Load.build(body, spatial, spec["direction"], hist), None
+    return loads.Load.build(body, spatial, spec["direction"], hist), None, None
+
+
+def _effective_force(load):
+    """One nodal vector standing for the load's spatial distribution (N per N of history).
+
+    A `ForceHistories` (contact) is represented by its nodal impulse divided by
+    the absolute impulse of its histories, so that ``phi^T F_eff * _abs_impulse``
+    is the modal kick of each mode.
+    """
+    from ..loads import ForceHistories
+
+    if isinstance(load, ForceHistories):
+        J = _abs_impulse(load)
+        return load.impulse() / J if J > 0 else np.zeros(load.n_dofs)
+    return load.F
 
 
 def _abs_impulse(load):
     """Integral of |g|, N s (the size of the kick each mode gets per unit participation)."""
+    from ..loads import ForceHistories
+
     if load is None:
         return 0.0
+    if isinstance(load, ForceHistories):
+        f = np.abs(load.f).sum(axis=0)
+        return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(load.t)))
     h = load.history
     pl = h if not hasattr(h, "piecewise_linear") else h.piecewise_linear()
     t, f = np.asarray(pl.t), np.abs(np.asarray(pl.f))
@@ -174,7 +204,10 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     timings["modes"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    load, v0 = _build_load(scene.load, model)
+    t_rec = float(np.max(scene.time["times"])) if "times" in scene.time else scene.time["t_end"]
+    load, v0, contact = _build_load(scene.load, model, basis, t_rec)
+    timings["load"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     sensors = [Sensor(s["name"], point=s.get("point"), landmark=s.get("landmark"),
                       quantity=s["quantity"]) for s in scene.sensors]
     # mode selection: frequency cut-off, then the negligible-contribution rule
@@ -185,7 +218,8 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     n_cut = int((~keep).sum())
     sset_all = SensorSet.from_body(body, sensors)
     rows = np.asarray(sset_all.C @ basis.phi)  # (3 n_s, n_modes)
-    p = basis.phi.T @ load.F
+    F_eff = _effective_force(load)
+    p = basis.phi.T @ F_eff
     J = _abs_impulse(load)
     vq = np.zeros(basis.n_modes) if v0 is None else basis.phi.T @ (model.M @ v0)
     w = np.where(basis.omega > 0, basis.omega, 1.0)
@@ -223,8 +257,8 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
         signals[quantity] = Signals.from_rows(t, y, sset)
     timings["response"] = time.perf_counter() - t0
 
-    Fn2 = _load_norm2(model, load.F) if load is not None else 0.0
-    p_kept = np.concatenate([basis.phi0.T @ load.F, p[keep]]) if load is not None else np.zeros(1)
+    Fn2 = _load_norm2(model, F_eff) if load is not None else 0.0
+    p_kept = np.concatenate([basis.phi0.T @ F_eff, p[keep]]) if load is not None else np.zeros(1)
     omitted = 1.0 - float(p_kept @ p_kept) / Fn2 if Fn2 > 0 else 0.0
     eff = effective_mass(model, np.hstack([basis.phi0, basis.phi[:, keep]])).sum(axis=0)
     f_kept = float(basis.freq[keep].max()) if keep.any() else 0.0
@@ -242,11 +276,35 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
                 "n_modes_basis": int(basis.n_modes), "response": _jsonable(info)}
     return RunResult(signals=signals, modes_used=np.asarray(modes_used),
                      n_skipped_negligible=int(negligible.sum()), n_skipped_cutoff=n_cut,
-                     truncation=truncation, timings_s=timings, info=run_info)
+                     truncation=truncation, timings_s=timings, info=run_info,
+                     contact=contact)
 
 
 def _jsonable(d):
     return json.loads(json.dumps(d, default=lambda o: o.tolist() if hasattr(o, "tolist") else repr(o)))
+
+
+def write_contact(group, contact) -> None:
+    """Write a `ContactResult` under ``group["contact"]`` (layout in `write_results`).
+
+    Parameters
+    ----------
+    group : h5py.Group or h5py.File
+    contact : ContactResult
+    """
+    g = group.create_group("contact")
+    g.create_dataset("time", data=contact.t)
+    g.create_dataset("force", data=contact.total_force)
+    g.create_dataset("episodes", data=np.array(
+        [[e.t_start, e.t_end, e.impulse] for e in contact.episodes]).reshape(-1, 3))
+    g.attrs["energy_before"] = contact.energy_before
+    g.attrs["energy_after"] = contact.energy_after
+    g.attrs["work"] = contact.work
+    g.attrs["max_penetration"] = max(contact.max_penetration, contact.max_penetration_mid)
+    g.attrs["rebound_velocity"] = np.asarray(contact.rebound_velocity)
+    g.attrs["stability"] = contact.stability
+    g.attrs["dt"] = contact.dt
+    g.attrs["n_modes_contact"] = contact.n_modes_contact
 
 
 def write_results(result: RunResult, out_dir) -> Path:
@@ -259,6 +317,11 @@ def write_results(result: RunResult, out_dir) -> Path:
         /modes/used              elastic mode numbers (from 1)
         attrs: n_skipped_negligible, n_skipped_cutoff, truncation (JSON),
                timings_s (JSON), info (JSON)
+        /contact/time            (K,) s, the contact grid (``[load] kind = "wall"``)
+        /contact/force           (K,) N, total normal force
+        /contact/episodes        (n_episodes, 3): t_start (s), t_end (s), impulse (N s)
+        /contact attrs: energy_before, energy_after, work (J), max_penetration (m),
+               rebound_velocity (3,) m/s, stability, dt (s), n_modes_contact
 
     Returns
     -------
@@ -289,6 +352,8 @@ def write_results(result: RunResult, out_dir) -> Path:
             f.attrs["truncation"] = json.dumps(result.truncation)
             f.attrs["timings_s"] = json.dumps(result.timings_s)
             f.attrs["info"] = json.dumps(result.info)
+            if result.contact is not None:
+                write_contact(f, result.contact)
     for sig in result.signals.values():
         sig.to_csv(out)
     return path

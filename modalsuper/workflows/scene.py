@@ -15,8 +15,14 @@ Format (every table and key; ``*`` marks required ones)::
     [material]               * E* (Pa), nu*, rho* (kg/m^3)
     [modes]                  * n_modes = int | f_max = Hz (one of them*);
                                f_cut = Hz (skip modes above), skip_rtol (see run)
-    [load]                   * kind* = "wall" | "force"
-                               wall:  speed*, restitution, duration, shape, patch
+    [load]                   * kind* = "wall" | "pulse" | "force"
+                               wall:  the rigid wall as a contact (`modalsuper.contact`):
+                                      speed*, normal = [nx, ny, nz] (from the wall into the
+                                      body), gap (m), candidates = "auto" | node-set name,
+                                      dt (s), n_modes_contact
+                               pulse: the prescribed wall pulse (`WallImpact`, a teaching
+                                      tool: it does work a rigid wall never does): speed*,
+                                      restitution, duration, shape, patch
                                force: point = [x, y, z] | landmark = name | node_set = name,
                                       direction*, shape, duration, start, impulse | peak,
                                       or history = [[t, f], ...] (N)
@@ -197,8 +203,10 @@ def _modes(d):
     return dict(d)
 
 
-_WALL = {"kind": str, "speed": _NUM, "restitution": _NUM, "duration": _NUM, "shape": str,
-         "patch": str}
+_WALL = {"kind": str, "speed": _NUM, "normal": list, "gap": _NUM, "candidates": str,
+         "dt": _NUM, "n_modes_contact": int}
+_PULSE = {"kind": str, "speed": _NUM, "restitution": _NUM, "duration": _NUM, "shape": str,
+          "patch": str}
 _FORCE = {"kind": str, "point": list, "landmark": str, "node_set": str, "direction": list,
           "shape": str, "duration": _NUM, "start": _NUM, "impulse": _NUM, "peak": _NUM,
           "history": list}
@@ -206,9 +214,14 @@ _FORCE = {"kind": str, "point": list, "landmark": str, "node_set": str, "directi
 
 def _load(d):
     if not isinstance(d, dict) or "kind" not in d:
-        raise SceneError("missing required key 'kind' in [load] (\"wall\" or \"force\")")
+        raise SceneError("missing required key 'kind' in [load] (\"wall\", \"pulse\" or "
+                         "\"force\")")
     if d["kind"] == "wall":
         _check_table(d, "load", _WALL, required=("speed",))
+        if "normal" in d:
+            _vec3(d["normal"], "[load] normal")
+    elif d["kind"] == "pulse":
+        _check_table(d, "load", _PULSE, required=("speed",))
     elif d["kind"] == "force":
         _check_table(d, "load", _FORCE, required=("direction",))
         _one_of(d, ("point", "landmark", "node_set"), "load")
@@ -229,7 +242,8 @@ def _load(d):
                     raise SceneError(f"missing required key {k!r} in [load] (kind = \"force\")")
             _one_of(d, ("impulse", "peak"), "load")
     else:
-        raise SceneError(f"[load] kind must be \"wall\" or \"force\", got {d['kind']!r}")
+        raise SceneError(f"[load] kind must be \"wall\", \"pulse\" or \"force\", "
+                         f"got {d['kind']!r}")
     return dict(d)
 
 
