@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import tolerances as tol
 from ..conventions import MOTIONS
-from ..loads import Load
+from ..loads import ForceHistories, Load
 from ..modal.basis import mode_positions
 from ..response.modal import modal_response
 from .quantities import modal_coordinates, momentum_coefficients, rigid_motions, total_energy
@@ -216,8 +216,13 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     model : FEModel
     basis : ModalBasis
         The basis of the response.
-    load : Load
-        The applied load (its F must be the one of the response).
+    load : Load or ForceHistories
+        The applied load (its F must be the one of the response). A
+        `ForceHistories` (e.g. the contact force of
+        `modalsuper.contact.solve_contact`) is checked the same way over its
+        breakpoints ``load.t[0] .. load.t[-1]``, with its nodal impulse
+        vector; its participations are not compared with ``response.p``
+        (see below).
     response : ModalResponse
         With q and qd, and at least one time at or after the end of the pulse.
     n_nodal : int, optional
@@ -263,15 +268,31 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     numbers = np.asarray(response.mode_numbers)
     pos = mode_positions(basis, numbers)
     fields = _columns(basis, pos)
-    nz = np.flatnonzero(load.F)
-    p = np.concatenate([basis.phi0[nz].T @ load.F[nz], basis.phi[nz][:, pos].T @ load.F[nz]])
-    p_scale = max(float(np.abs(p).max(initial=0.0)), float(np.abs(response.p).max(initial=0.0)))
-    if np.abs(p - response.p).max(initial=0.0) > 1e-12 * p_scale:
-        raise ValueError("load.F does not match the response: its participations phi^T F "
-                         "differ from response.p (the response was computed for another "
-                         "spatial load, or with another basis)")
-    pl = load.history.piecewise_linear(max_error=max_error)
-    t_start, t_end = float(pl.t[0]), float(pl.t[-1])
+    multi = isinstance(load, ForceHistories)
+    if multi:
+        # No participation check: for a ForceHistories the response's p is all ones
+        # (each mode carries its own history phi_i^T F f), and the modal histories
+        # the response used are not stored in it, so there is nothing to compare
+        # phi^T F with. A response computed for another load shows up instead in
+        # the energy/work and momentum/impulse balances below.
+        if response.p.shape != (basis.phi0.shape[1] + pos.size,) or np.any(response.p != 1.0):
+            raise ValueError("the response was not computed for a ForceHistories (its "
+                             "participations response.p are not all ones)")
+        t_start, t_end = float(load.t[0]), float(load.t[-1])
+        end_load = load
+    else:
+        nz = np.flatnonzero(load.F)
+        p = np.concatenate([basis.phi0[nz].T @ load.F[nz],
+                            basis.phi[nz][:, pos].T @ load.F[nz]])
+        p_scale = max(float(np.abs(p).max(initial=0.0)),
+                      float(np.abs(response.p).max(initial=0.0)))
+        if np.abs(p - response.p).max(initial=0.0) > 1e-12 * p_scale:
+            raise ValueError("load.F does not match the response: its participations phi^T F "
+                             "differ from response.p (the response was computed for another "
+                             "spatial load, or with another basis)")
+        pl = load.history.piecewise_linear(max_error=max_error)
+        t_start, t_end = float(pl.t[0]), float(pl.t[-1])
+        end_load = Load(load.F, pl)
     after = np.flatnonzero(response.t >= t_end)
     if after.size == 0:
         raise ValueError(f"the response has no time at or after the end of the pulse "
@@ -280,7 +301,7 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     after = after[np.argsort(response.t[after], kind="stable")]
 
     # the state at the end of the pulse, from the closed form
-    end = modal_response(basis, Load(load.F, pl), [t_end], q_init=response.q_init,
+    end = modal_response(basis, end_load, [t_end], q_init=response.q_init,
                          qd_init=response.qd_init, modes=numbers, derivatives=(0, 1))
     t = np.concatenate([[t_end], response.t[after]])
     Q = np.column_stack([end.q[:, 0], q[:, after]])

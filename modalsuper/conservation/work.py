@@ -5,6 +5,12 @@
 - `applied_work`: ``int F . v(t) g(t) dt`` over the pulse by Gauss-Legendre
   quadrature of the closed-form modal velocities, by the modal and the nodal
   route (`Work`).
+
+Every function takes a `Load` (``F g(t)``) or a `ForceHistories` (``sum_c
+F[:, c] f_c(t)``, e.g. the contact force of `modalsuper.contact.solve_contact`):
+for the latter the impulse is ``R^T`` times its nodal impulse vector, and the
+power is ``sum_c f_c(t) F[:, c] . v(t)``, integrated exactly segment by segment
+of the shared breakpoints.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..loads import Load
+from ..loads import ForceHistories, Load
 from ..modal.basis import mode_positions
 from ..response.modal import modal_response
 
@@ -33,22 +39,26 @@ _CHUNK_VALUES = 2**21
 
 # -- the applied force ------------------------------------------------------------------------
 def check_load(model, load):
-    """Check that `load` is a `Load` over the DOFs of `model`.
+    """Check that `load` is a `Load` or a `ForceHistories` over the DOFs of `model`.
 
     Parameters
     ----------
     model : FEModel
-    load : Load
+    load : Load or ForceHistories
 
     Raises
     ------
     TypeError
-        `load` is not a `Load`.
+        `load` is neither a `Load` nor a `ForceHistories`.
     ValueError
-        ``load.F`` has another number of entries than the model has DOFs.
+        ``load.F`` has another number of entries (rows) than the model has DOFs.
     """
+    if isinstance(load, ForceHistories):
+        if load.n_dofs != model.n_dofs:
+            raise ValueError(f"load.F has {load.n_dofs} rows, the model {model.n_dofs} DOFs")
+        return
     if not isinstance(load, Load):
-        raise TypeError(f"load must be a Load, got {type(load).__name__}")
+        raise TypeError(f"load must be a Load or a ForceHistories, got {type(load).__name__}")
     if load.F.size != model.n_dofs:
         raise ValueError(f"load.F has {load.F.size} entries, the model {model.n_dofs} DOFs")
 
@@ -59,14 +69,17 @@ def applied_impulse(model, load) -> np.ndarray:
     Parameters
     ----------
     model : FEModel
-    load : Load
+    load : Load or ForceHistories
 
     Returns
     -------
     ndarray, shape (3,)
-        x, y, z components, N s (``R_t^T F`` times ``load.history.impulse``).
+        x, y, z components, N s (``R_t^T F`` times ``load.history.impulse``;
+        for a ForceHistories ``R_t^T load.impulse()``).
     """
     check_load(model, load)
+    if isinstance(load, ForceHistories):
+        return model.rigid_modes()[:, :3].T @ load.impulse()
     return (model.rigid_modes()[:, :3].T @ load.F) * float(load.history.impulse)
 
 
@@ -76,14 +89,17 @@ def applied_moment(model, load) -> np.ndarray:
     Parameters
     ----------
     model : FEModel
-    load : Load
+    load : Load or ForceHistories
 
     Returns
     -------
     ndarray, shape (3,)
-        x, y, z components, N m s (``R_rot^T F`` times ``load.history.impulse``).
+        x, y, z components, N m s (``R_rot^T F`` times ``load.history.impulse``;
+        for a ForceHistories ``R_rot^T load.impulse()``).
     """
     check_load(model, load)
+    if isinstance(load, ForceHistories):
+        return model.rigid_modes()[:, 3:].T @ load.impulse()
     return (model.rigid_modes()[:, 3:].T @ load.F) * float(load.history.impulse)
 
 
@@ -122,10 +138,14 @@ def _work_rule(pl, omega_max, points=None):
     Every segment of the piecewise-linear history (g linear there, the modal
     velocities smooth) is split into sub-intervals of at most
     `_WORK_MAX_PHASE` rad at `omega_max`, each with its own Gauss order.
+    `pl` has breakpoint times ``t`` (K,) and values ``f``: (K,) for one history
+    (values of shape (n_nodes,)) or (n_c, K) for several on the same times (a
+    `ForceHistories`; values of shape (n_c, n_nodes)).
     """
-    a, b, fa, fb = pl.t[:-1], pl.t[1:], pl.f[:-1], pl.f[1:]
+    f2 = np.atleast_2d(pl.f)
+    a, b, fa, fb = pl.t[:-1], pl.t[1:], f2[:, :-1], f2[:, 1:]
     keep = b > a  # zero-length segments are jumps
-    a, fa, fb, h = a[keep], fa[keep], fb[keep], (b - a)[keep]
+    a, fa, fb, h = a[keep], fa[:, keep], fb[:, keep], (b - a)[keep]
     phase = omega_max * h
     n_sub = np.maximum(1, np.ceil(phase / _WORK_MAX_PHASE)).astype(np.int64)
     seg = np.repeat(np.arange(a.size), n_sub)
@@ -134,7 +154,7 @@ def _work_rule(pl, omega_max, points=None):
     hi = a[seg] + h[seg] * ((k + 1) / n_sub[seg])
     n_pts = (np.full(seg.size, int(points)) if points is not None
              else _gauss_points(phase[seg] / n_sub[seg]))
-    nodes, weights, values = [np.zeros(0)], [np.zeros(0)], [np.zeros(0)]
+    nodes, weights, values = [np.zeros(0)], [np.zeros(0)], [np.zeros((f2.shape[0], 0))]
     for n in np.unique(n_pts):
         x, w = _leggauss(int(n))
         sel = np.flatnonzero(n_pts == n)
@@ -143,8 +163,10 @@ def _work_rule(pl, omega_max, points=None):
         j = seg[sel][:, None]
         nodes.append(s.ravel())
         weights.append((half * w).ravel())
-        values.append((fa[j] + (fb[j] - fa[j]) * ((s - a[j]) / h[j])).ravel())
-    return np.concatenate(nodes), np.concatenate(weights), np.concatenate(values)
+        values.append((fa[:, j] + (fb[:, j] - fa[:, j]) * ((s - a[j]) / h[j])[None])
+                      .reshape(f2.shape[0], -1))
+    g = np.concatenate(values, axis=1)
+    return np.concatenate(nodes), np.concatenate(weights), (g[0] if np.ndim(pl.f) == 1 else g)
 
 
 @dataclass(frozen=True)
@@ -185,8 +207,11 @@ def applied_work(basis, load, response, *, max_error=None, points=None) -> Work:
     ----------
     basis : ModalBasis
         The basis of the response.
-    load : Load
-        The load of the response (same F and history).
+    load : Load or ForceHistories
+        The load of the response (same F and history/histories). For a
+        `ForceHistories` the integrand is ``sum_c f_c(t) F[:, c] . v(t)``
+        (modal route: ``sum_i (phi_i^T F f(t)) qd_i``), on its own
+        breakpoints (`max_error` is not used).
     response : ModalResponse
         Supplies the initial conditions and the modes kept.
     max_error : float, optional
@@ -200,10 +225,13 @@ def applied_work(basis, load, response, *, max_error=None, points=None) -> Work:
     -------
     Work
     """
-    if not isinstance(load, Load):
-        raise TypeError(f"load must be a Load, got {type(load).__name__}")
+    multi = isinstance(load, ForceHistories)
+    if not multi and not isinstance(load, Load):
+        raise TypeError(f"load must be a Load or a ForceHistories, got {type(load).__name__}")
     if points is not None and (int(points) != points or points < 1):
         raise ValueError(f"points must be a positive integer, got {points!r}")
+    if multi:
+        return _applied_work_multi(basis, load, response, points)
     pl = load.history.piecewise_linear(max_error=max_error)
     r = response.n_rigid
     numbers = np.asarray(response.mode_numbers)
@@ -244,3 +272,52 @@ def applied_work(basis, load, response, *, max_error=None, points=None) -> Work:
     return Work(modal=float(per_mode.sum()), nodal=nodal, per_mode=per_mode, n_points=n_points)
 
 
+
+
+def _bands(omega):
+    """Octave bands of the elastic omega (positions), as in `applied_work`."""
+    if omega.size:
+        w_lo = max(float(omega.min()), 1e-300)
+        band = np.floor(np.log2(np.maximum(omega, w_lo) / w_lo)).astype(np.int64)
+        return [np.flatnonzero(band == k) for k in np.unique(band)]
+    return [np.zeros(0, dtype=np.int64)]
+
+
+def _applied_work_multi(basis, load, response, points):
+    """`applied_work` for a `ForceHistories`: ``int sum_c f_c F[:, c] . v dt``.
+
+    The same rule as for a `Load` (Gauss-Legendre on every segment of the
+    shared breakpoints, split by phase, octave bands of omega): all histories
+    are linear on each segment, so the integrand is smooth there.
+    """
+    r = response.n_rigid
+    numbers = np.asarray(response.mode_numbers)
+    omega = np.asarray(response.omega_all[r:])
+    F = load.F.tocsr()
+    nz = np.unique(load.F.indices)
+    F_nz = F[nz].toarray()  # (n_nz, n_c)
+    Phi_F = np.hstack([basis.phi0[nz], basis.phi[nz][:, mode_positions(basis, numbers)]])
+    P = Phi_F.T @ F_nz  # modal participations of each column, (n_all, n_c)
+    per_mode = np.zeros(r + numbers.size)
+    nodal, n_points = 0.0, 0
+    for k, idx in enumerate(_bands(omega)):
+        w_b = float(omega[idx].max()) if idx.size else 0.0
+        s, wq, g = _work_rule(load, w_b, points)  # g: (n_c, n_nodes)
+        n_points += s.size
+        rows = np.concatenate([np.arange(r), r + idx])
+        q0 = response.q_init[rows]
+        v0 = response.qd_init[rows]
+        chunk = max(1, _CHUNK_VALUES // max(rows.size, g.shape[0]))
+        for j0 in range(0, s.size, chunk):
+            sl = slice(j0, j0 + chunk)
+            qd = modal_response(basis, load, s[sl], q_init=q0, qd_init=v0,
+                                modes=numbers[idx], derivatives=(1,)).qd
+            gw = g[:, sl] * wq[sl]  # (n_c, n_chunk)
+            if k > 0:  # rigid rows belong to the first band only
+                qd = qd.copy()
+                qd[:r] = 0.0
+            per_mode[rows] += np.einsum("it,it->i", P[rows] @ gw, qd)
+            v_F = Phi_F[:, rows] @ qd  # velocity at the loaded DOFs, (n_nz, n_chunk)
+            nodal += float(np.einsum("ct,ct->", F_nz.T @ v_F, gw))
+    per_mode.setflags(write=False)
+    return Work(modal=float(per_mode.sum()), nodal=nodal, per_mode=per_mode, n_points=n_points)
