@@ -509,8 +509,10 @@ def test_docstring_examples_run_and_document_every_parameter():
     import doctest
     import inspect
 
-    res = doctest.testmod(D, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert res.failed == 0 and res.attempted >= 15
+    from modalsuper.fem import mass
+
+    res = [doctest.testmod(m, optionflags=doctest.NORMALIZE_WHITESPACE) for m in (D, mass)]
+    assert sum(r.failed for r in res) == 0 and sum(r.attempted for r in res) >= 15
     for fun in (D.integrate, D.lumped_mass, D.estimate_omega_max, D.semi_discrete_basis,
                 D.method_parameters):
         doc = inspect.getdoc(fun)

@@ -71,18 +71,10 @@ rectangle) makes every scheme first order unless the jump falls on a step.
 
 Lumped mass
 -----------
-`lumped_mass`: row sums for P1 (positive: ``rho V / 4`` per vertex); for P2
-the HRZ (Hinton-Rock-Zienkiewicz) lumping, element by element: the diagonal
-of the cell's consistent mass matrix scaled to the cell's mass, ``m_i =
-m_e M_e,ii / sum_j M_e,jj``. Row sums would give zero or negative vertex
-masses on 10-node tetrahedra (the vertex row sum of a straight cell is
-``-rho V / 20``); HRZ masses are positive and keep every cell's mass (so
-the total mass and the centre of mass of the lumped matrix are those of the
-consistent one; the rotational inertia is not). On straight cells the
-diagonals come from the exact reference mass matrix, on curved cells from
-the degree-7 rule used for M. With a rigid insert the reduced lumped mass
-``T^T M_L T`` is diagonal except for the small dense block of the insert's
-free motions (factorised, cheap).
+`lumped_mass` (`modalsuper.fem.mass`): row sums for P1, HRZ lumping for P2,
+positive and keeping every cell's mass. With a rigid insert the reduced
+lumped mass ``T^T M_L T`` is diagonal except for the small dense block of the
+insert's free motions (factorised, cheap).
 
 Central difference integrates the *lumped* semi-discrete system: it
 converges at second order to the closed form of the lumped system
@@ -113,11 +105,10 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ..fem import _assembly as asm
 from .. import tolerances as tol
 from ..linalg import factorize_spd
 from ..loads import Load
-from ..geometry.shape_functions import dshape, shape
+from ..fem.mass import lumped_mass
 
 __all__ = ["integrate", "DirectResult", "StabilityError", "METHODS", "QUANTITIES",
            "method_parameters", "lumped_mass", "estimate_omega_max", "semi_discrete_basis",
@@ -224,69 +215,6 @@ def method_parameters(method, rho_inf=None) -> dict:
     am, af = (2.0 * r - 1.0) / (r + 1.0), r / (r + 1.0)
     return dict(method=m, alpha_m=am, alpha_f=af, beta=0.25 * (1.0 - am + af) ** 2,
                 gamma=0.5 - am + af, rho_inf=r)
-
-
-# -- lumped mass -----------------------------------------------------------------------
-def _cell_rho(model):
-    mats = list(model.materials.values())
-    return np.array([m.rho for m in mats])[np.asarray(model.material_index)]
-
-
-def lumped_mass(model) -> np.ndarray:
-    """The diagonal lumped mass of the nodal DOFs.
-
-    Row sums of M for P1; HRZ lumping, cell by cell, for P2 (module
-    docstring).
-
-    Parameters
-    ----------
-    model : FEModel
-
-    Returns
-    -------
-    ndarray, shape (n_dofs,)
-        Positive masses, kg, the same for the three components of a node;
-        they sum to three times the total mass.
-
-    Examples
-    --------
-    >>> from modalsuper.response.direct import lumped_mass
-    >>> from modalsuper.fem.model import FEModel, Material
-    >>> from modalsuper.geometry.structured import box_mesh
-    >>> model = FEModel.from_body(box_mesh(1.0, 1.0, 1.0, n=1, order=2),
-    ...                           Material(E=1e6, nu=0.3, rho=1000.0))
-    >>> m = lumped_mass(model)
-    >>> round(float(m[0::3].sum()), 9), bool(m.min() > 0)
-    (1000.0, True)
-    """
-    body = model.body
-    if body.order == 1:
-        d = np.asarray(model.M.sum(axis=1)).ravel()
-    else:
-        cells = np.asarray(body.cells)
-        rho = _cell_rho(model)
-        curved = np.asarray(model.curved) if model.curved is not None else np.zeros(
-            body.n_cells, bool)
-        mass, _ = asm.cell_mass_moments(body.points, cells, rho, curved)
-        v = body.points[cells[:, :4]]
-        det = np.einsum("ij,ij->i", v[:, 1] - v[:, 0],
-                        np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]))
-        Mref = asm.reference_tables(2)["Mref"]
-        diag = (rho * det)[:, None] * np.diag(Mref)[None, :]  # (n_cells, 10)
-        if np.any(curved):
-            xi, w = asm.tet_rule(asm.RULE_DEGREES[2]["curved"])
-            N = shape(2, xi)
-            dN = np.stack([dshape(2, x) for x in xi])
-            J = np.einsum("mai,qak->mqik", body.points[cells[curved]], dN)
-            wdet = w * np.linalg.det(J)
-            diag[curved] = rho[curved, None] * np.einsum("mq,qa->ma", wdet, N * N)
-        share = diag * (mass / diag.sum(axis=1))[:, None]
-        nodal = np.zeros(body.n_points)
-        np.add.at(nodal, cells.ravel(), share.ravel())
-        d = np.repeat(nodal, 3)
-    if not np.all(d > 0):
-        raise ValueError(f"lumped mass has {int(np.sum(d <= 0))} non-positive entries")
-    return d
 
 
 def _mass_matrix(model, mass):
