@@ -173,14 +173,14 @@ def test_block_lanczos_on_the_constrained_model():
 def test_m_orthonormalize_one_and_two_passes(bar_model):
     """Far-from-orthonormal input takes the second pass; either way the result is
     M-orthonormal, M-orthogonal to `against` and spans the same space off it."""
-    from modalsuper.modal.basis import _m_orthonormalize, rigid_basis
+    from modalsuper.modal.basis import m_orthonormalize, rigid_basis
 
     M = bar_model.M
     phi0, _ = rigid_basis(bar_model)
     rng = np.random.default_rng(5)
     V = rng.standard_normal((M.shape[0], 7)) @ np.diag(10.0 ** np.arange(7)) + phi0[:, :1]
-    for W in (V, _m_orthonormalize(V, M, against=phi0)):  # raw, then already orthonormal
-        Q = _m_orthonormalize(W, M, against=phi0)
+    for W in (V, m_orthonormalize(V, M, against=phi0)):  # raw, then already orthonormal
+        Q = m_orthonormalize(W, M, against=phi0)
         np.testing.assert_allclose(Q.T @ (M @ Q), np.eye(7), atol=1e-13)
         assert np.abs(phi0.T @ (M @ Q)).max() < 1e-13
         off = V - phi0 @ (phi0.T @ (M @ V))

@@ -23,7 +23,8 @@ from .. import tolerances as tol
 from .lanczos import block_lanczos
 from ..linalg import factorize_spd
 
-__all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass", "mode_positions"]
+__all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass", "mode_positions",
+           "m_orthonormalize"]
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +37,7 @@ class ModalError(ValueError):
     """The eigen-problem does not have the structure a free body must have."""
 
 
-def _m_orthonormalize(V, M, *, against=None):
+def m_orthonormalize(V, M, *, against=None):
     """M-orthonormal basis of span(V) (columns), M-orthogonal to `against`.
 
     Classical Gram-Schmidt against `against` (M-orthonormal), then Cholesky
@@ -44,7 +45,31 @@ def _m_orthonormalize(V, M, *, against=None):
     from that (coefficients against `against` or ``|G - I|`` above
     `tolerances.ORTHO_ONE_PASS`): for input already orthonormal to that level
     (Lanczos Ritz vectors) one pass leaves it orthonormal to rounding, and
-    each pass costs a product with M.
+    each pass costs a product with M. The columns keep their order: column j
+    of the result lies in the span of the first j + 1 columns of V.
+
+    Parameters
+    ----------
+    V : array_like, shape (n, k)
+        Linearly independent columns.
+    M : sparse or ndarray, shape (n, n)
+        Symmetric positive definite mass matrix.
+    against : ndarray, shape (n, r), optional
+        M-orthonormal columns to be M-orthogonal to.
+
+    Returns
+    -------
+    ndarray, shape (n, k)
+        ``Q.T @ M @ Q = I`` (and ``against.T @ M @ Q = 0``) to rounding.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from modalsuper.modal.basis import m_orthonormalize
+    >>> M = np.diag([1.0, 2.0, 3.0])
+    >>> Q = m_orthonormalize(np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]), M)
+    >>> np.allclose(Q.T @ M @ Q, np.eye(2))
+    True
     """
     V = np.array(V, dtype=np.float64, copy=True)
     Ma = None if against is None or not against.shape[1] else M @ against
@@ -141,7 +166,7 @@ def rigid_basis(model):
     # Orthonormalise in the order given: translations first, so the first
     # three columns stay pure translations (they are M-orthogonal to the
     # rotations about the centre of mass already).
-    return _m_orthonormalize(R, M), tuple(labels)
+    return m_orthonormalize(R, M), tuple(labels)
 
 
 def effective_mass(model, phi):
@@ -353,7 +378,46 @@ class ModalBasis:
                             **info_extra})
 
     @classmethod
-    def _compute_dense(cls, model, K, M, q0, phi0, labels, n_modes, f_max, lam_scale, timings):
+    def dense(cls, model, K, M, q0, labels, *, n_modes=None, f_max=None, info=None):
+        """Modes of a reduced pencil ``(K, M)`` by dense LAPACK eigh.
+
+        The dense path of `compute` (which takes it up to
+        `tolerances.DENSE_MAX_DOFS` free DOFs) for any mass matrix, with the
+        same checks and clean-up (mechanism check, M-orthogonalisation
+        against H0, Rayleigh-Ritz); `modalsuper.response.direct.semi_discrete_basis`
+        uses it for every mode with the consistent or the lumped mass.
+        Memory ``8 n_q^2`` bytes per matrix: small models only.
+
+        Parameters
+        ----------
+        model : FEModel
+            Supplies the constraint's T (shapes are expanded to the full DOFs).
+        K, M : sparse matrix, shape (n_q, n_q)
+            Reduced stiffness and mass (``model.reduced()``, or another mass).
+        q0 : ndarray, shape (n_q, n_rigid)
+            H0 in reduced coordinates, M-orthonormal for this `M`.
+        labels : tuple of str
+            The motion each column of `q0` was built from.
+        n_modes : int, optional
+            Keep the lowest `n_modes` elastic modes ...
+        f_max : float, optional
+            ... or those up to `f_max` Hz; by default all ``n_q - n_rigid``.
+        info : dict, optional
+            Entries for ``ModalBasis.info``, over the defaults.
+
+        Returns
+        -------
+        ModalBasis
+            ``phi0 = T q0`` and the elastic modes, M-orthonormal for `M`.
+        """
+        phi0 = q0 if model.T is None else np.asarray(model.T @ q0)
+        lam_scale = float((K.diagonal() / M.diagonal()).max())
+        return cls._compute_dense(model, K, M, q0, phi0, labels, n_modes, f_max, lam_scale, {},
+                                  info)
+
+    @classmethod
+    def _compute_dense(cls, model, K, M, q0, phi0, labels, n_modes, f_max, lam_scale, timings,
+                       info=None):
         """Small models: dense generalized eigh, then the same checks and clean-up."""
         t0 = time.perf_counter()
         w2, V = sla.eigh(K.toarray(), M.toarray())
@@ -365,7 +429,7 @@ class ModalBasis:
         vals, vecs = w2[n_rigid:], V[:, n_rigid:]
         if n_modes is not None:
             vals, vecs = vals[:n_modes], vecs[:, :n_modes]
-        else:
+        elif f_max is not None:
             keep = vals <= (2 * np.pi * f_max) ** 2
             if not keep.any():
                 raise ValueError(
@@ -374,7 +438,8 @@ class ModalBasis:
             vals, vecs = vals[keep], vecs[:, keep]
         timings["dense_eigh"] = time.perf_counter() - t0
         return cls._finish(model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings,
-                           {"solver": "dense eigh (LAPACK)", "sigma": 0.0, "tol_eig": 0.0})
+                           {"solver": "dense eigh (LAPACK)", "sigma": 0.0, "tol_eig": 0.0,
+                            **(info or {})})
 
     @classmethod
     def _finish(cls, model, K, M, q0, phi0, labels, vals, vecs, lam_scale, timings, info):
@@ -391,7 +456,7 @@ class ModalBasis:
                 "(each adds 6), or a constraint that leaves a mechanism"
             )
         t0 = time.perf_counter()
-        vecs = _m_orthonormalize(vecs, M, against=q0)
+        vecs = m_orthonormalize(vecs, M, against=q0)
         Kv = K @ vecs
         Kr = vecs.T @ Kv
         # Rayleigh-Ritz in the computed space: diagonalises clusters exactly

@@ -102,13 +102,12 @@ from numbers import Integral, Real
 from typing import Optional
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .. import tolerances as tol
 from ..linalg import factorize_spd
 from ..loads import Load
 from ..fem.mass import lumped_mass
+from ..modal.basis import ModalBasis, m_orthonormalize
 
 __all__ = ["integrate", "DirectResult", "StabilityError", "METHODS", "QUANTITIES",
            "method_parameters", "lumped_mass", "estimate_omega_max", "semi_discrete_basis",
@@ -686,43 +685,12 @@ def semi_discrete_basis(model, *, mass="consistent"):
         That nodal mass matrix (pass an object with ``.M = M`` as `model` to
         `modal_response` to project nodal initial conditions with it).
     """
-    from ..modal.basis import ModalBasis, ModalError
-
     if mass not in ("lumped", "consistent"):
         raise ValueError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
     M, M_r = _mass_matrix(model, mass)
-    K_r = model.reduced()[0]
-    Kd, Md = K_r.toarray(), M_r.toarray()
     R, labels = model.rigid_modes_free()
     Rq = R if model.T is None else model.constraint.restrict(model.body, R, model.T)
-    q0 = _m_orthonormal(Rq, Md)
-    w2, X = sla.eigh(Kd, Md)
-    n_rigid = q0.shape[1]
-    lam_scale = float((K_r.diagonal() / M_r.diagonal()).max())
-    n_zero = int(np.sum(w2 < tol.ZERO_EIG_RTOL * lam_scale))
-    if n_zero != n_rigid:
-        raise ModalError(f"{n_zero} near-zero eigenvalues for a {n_rigid}-dimensional null "
-                         "space built from geometry")
-    X = _m_orthonormal(X[:, n_rigid:], Md, against=q0)
-    Kx = X.T @ (Kd @ X)
-    w2, Q = np.linalg.eigh(0.5 * (Kx + Kx.T))
-    X = X @ Q
-    omega = np.sqrt(np.maximum(w2, 0.0))
-    T = model.T
-    phi = X if T is None else np.asarray(T @ X)
-    phi0 = q0 if T is None else np.asarray(T @ q0)
-    basis = ModalBasis(omega=omega, phi=phi, phi0=phi0, rigid_labels=tuple(labels),
-                       mode_numbers=np.arange(1, omega.size + 1),
-                       info={"solver": f"dense eigh (LAPACK), {mass} mass", "mass": mass})
+    basis = ModalBasis.dense(model, model.reduced()[0], M_r, m_orthonormalize(Rq, M_r),
+                             tuple(labels),
+                             info={"solver": f"dense eigh (LAPACK), {mass} mass", "mass": mass})
     return basis, M
-
-
-def _m_orthonormal(V, M, against=None):
-    V = np.array(V, dtype=np.float64, copy=True)
-    for _ in range(2):
-        if against is not None:
-            V -= against @ (against.T @ (M @ V))
-        G = V.T @ (M @ V)
-        L = np.linalg.cholesky(0.5 * (G + G.T))
-        V = sla.solve_triangular(L, V.T, lower=True).T
-    return V
