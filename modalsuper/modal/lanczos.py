@@ -1,12 +1,30 @@
 """Shift-invert block Lanczos for the lowest eigenpairs of (K, M), H0 deflated.
 
-ARPACK applies the shift-invert operator to one vector at a time; a sparse
-Cholesky solve with one right-hand side is bound by memory traffic through
-the factor, and a block of b right-hand sides costs far less than b single
-solves (92k-DOF horse, PARDISO on one core: one solve 0.064 s, 12 together
-0.17 s). This solver grows the Krylov space of ``OP = P (K - sigma M)^{-1} M``
-(P the M-orthogonal projector off H0) a block at a time, into preallocated
-column-major storage and with no restarts.
+`block_lanczos(solve, M, n_wanted, sigma=..., deflate=...)` returns the
+`n_wanted` lowest eigenvalues above the shift ``sigma`` and M-orthonormal
+Ritz vectors; ``solve`` applies ``(K - sigma M)^{-1}`` to a block of
+right-hand sides (a `modalsuper.linalg.factorize_spd` factor's ``solve``).
+`ModalBasis.compute` calls it (``method="block"``, or ``"auto"`` on large
+models) and falls back to ARPACK when it does not converge.
+
+>>> import numpy as np, scipy.sparse as sp, scipy.sparse.linalg as spla
+>>> from modalsuper.modal.lanczos import block_lanczos
+>>> n = 300  # a chain of unit masses and springs, both ends fixed
+>>> K = sp.diags([-np.ones(n - 1), 2 * np.ones(n), -np.ones(n - 1)], [-1, 0, 1], format="csc")
+>>> M = sp.identity(n, format="csr")
+>>> lam, X, stats = block_lanczos(spla.splu(K + 0.01 * M).solve, M, 5, sigma=-0.01, block=4)
+>>> exact = 2 - 2 * np.cos(np.pi * np.arange(1, 6) / (n + 1))
+>>> bool(np.allclose(lam, exact, rtol=1e-10)), bool(np.allclose(X.T @ (M @ X), np.eye(5)))
+(True, True)
+
+Why blocks: ARPACK applies the shift-invert operator to one vector at a
+time, and a sparse Cholesky solve with one right-hand side is bound by
+memory traffic through the factor, so a block of b right-hand sides costs far
+less than b single solves. This solver grows the Krylov space of ``OP = P (K
+- sigma M)^{-1} M`` (P the M-orthogonal projector off H0) a block at a time,
+into preallocated column-major storage and with no restarts. The
+measurements behind the design, and the variants tried and dropped, are in
+``benchmarks/RESULTS_foundation.md`` (sections 6 and 7).
 
 Orthogonalisation comes in pairs of blocks. Step A: ``W = OP Q_j``, a local
 pass against ``Q_j`` and ``Q_{j-1}`` (where the block Lanczos recurrence puts
@@ -18,11 +36,11 @@ pass of ``[Qt, W]`` together against every stored block (classical
 Gram-Schmidt, repeated for a column whose removed part exceeds what remains:
 "twice is enough"), a local pass of ``W`` against the final ``Q_{j+1}``,
 and Cholesky QR (twice when ill-conditioned). The full pass reads the basis
-twice whatever the number of columns, and products of the tall basis with 16
-columns cost 1.3 times those with 8 (92k DOFs, 312 columns: 39 against 30
-ms), so the pair pays one pass for two blocks. Only Q is stored: the
-coefficients come from ``Q^T (M Z)``, a product with M of the block, which
-halves the memory and the pages touched.
+twice whatever the number of columns, and a product of the tall basis with
+twice the columns costs much less than twice as much, so the pair pays one
+pass for two blocks. Only Q is stored: the coefficients come from ``Q^T (M
+Z)``, a product with M of the block, which halves the memory and the pages
+touched.
 
 The relation ``OP Q = Q H`` for the final blocks: with ``c_a``, ``c_b`` the
 full pass's coefficients, ``Q_{j+1} = (Qt - Q c_a) R_n^{-1}`` (R_n the
@@ -38,30 +56,13 @@ the loss of orthogonality), and confirmed with it before stopping.
 The price of the pair: OP acts on ``Qt`` before its full pass, so a defect
 of orthogonality is amplified twice by ``||OP|| / ||R||`` between passes
 instead of once, and when ``Qt`` is far from ``Q_{j+1}`` the relation gives
-``OP Q_{j+1}`` only through a cancellation. On the horse ``|c_a|`` stays
-at 1e-13; on a pencil with a cluster 1e4 times below the rest
-(``tests/test_eigensolver.py``) it grows 3-30 fold per pair, and starting
-from exact eigenvectors it is of order one at once. Past `PAIR_LOSS_LIMIT`
-the pair's second block is dropped (one solve lost) and the solver goes on
-one block at a time (``stats["unpaired_at"]``): on that pencil 39 solves
-and the eigenvalues of the one-pass-per-block version (3.4e-9 on the
-cluster), where staying paired failed to converge.
-
-Measured on the 92k-DOF horse, 100 modes, one core (one full pass per block
-before): orthogonalisation 3.0-3.4 s -> 2.2-2.8 s in the same 39 blocks;
-eigenvalues equal to 2e-13, worst ``|K phi - lambda M phi| / |K phi|``
-3.0e-10 against 2.6e-10. Tried and dropped: skipping the full pass on
-alternate blocks while the loss of orthogonality it measures stays small
-(0.9 s faster at 101k DOFs and Ritz values unchanged to 3e-13, but the basis
-only M-orthonormal to 2e-11 and the worst eigenvector residual 4.7e-6
-instead of 2.4e-10 on the 26k-DOF horse, where ARPACK gives 1.4e-10);
-solving with every block's tentative version (the relation absorbs it, but
-the part along old blocks grows 100-1000 fold per block: a fresh pass every
-third block, slower); a thick restart at dimension 200 (more blocks and
-restart products: slower in all); numba kernels for ``Q^T W`` (2.4-4 times
-slower than OpenBLAS) and MKL's ``dgemm`` (slower than OpenBLAS here);
-basis memory without transparent huge pages (fresh pages cost the same in
-the loop: the VM's host faults them in).
+``OP Q_{j+1}`` only through a cancellation. On stiff shift-invert spectra
+(``tests/test_eigensolver.py``: a cluster far below the rest) ``|c_a|``
+grows from pair to pair, and starting from exact eigenvectors it is of order
+one at once. Past `PAIR_LOSS_LIMIT` the pair's second block is dropped (one
+solve lost) and the solver goes on one block at a time
+(``stats["unpaired_at"]``), with the accuracy of the one-pass-per-block
+version.
 
 ``H = Q^T M OP Q`` comes from the orthogonalisation coefficients; its Ritz
 pairs (theta, s) give ``lambda = sigma + 1 / theta``, and the block Lanczos
