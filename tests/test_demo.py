@@ -49,8 +49,21 @@ def test_variant(summary, variant, n_rigid):
     assert f.size == summary["settings"]["n_modes"]
     assert np.all(f > 0) and np.all(np.diff(f) >= 0)
     imp = s["impact"]
-    assert imp["speed"] == 0.1 and imp["duration"] > 0
-    assert math.isclose(imp["impulse"], 2 * imp["mass"] * imp["speed"], rel_tol=1e-9)
+    assert imp["speed"] == 0.1 and imp["duration"] > 0 and imp["model"] == "contact"
+    # a rigid wall does no work: the horse leaves with the approach energy (1 %, issue 12)
+    E0 = 0.5 * imp["mass"] * imp["speed"] ** 2
+    assert imp["energy_before_J"] == pytest.approx(E0, rel=1e-6)
+    assert abs(imp["energy_after_J"] / E0 - 1) <= 1e-2 and abs(imp["work_J"]) <= 1e-2 * E0
+    assert imp["rigid_energy_J"] + imp["elastic_energy_J"] == pytest.approx(
+        imp["energy_after_J"], rel=1e-6)
+    assert imp["max_penetration_m"] <= 1e-3 * imp["speed"] * imp["duration"]
+    # the impulse is between the plastic (m v) and the elastic (2 m v) bounds; the
+    # constrained horse can only translate, so its rebound is along +x below the speed
+    assert imp["mass"] * imp["speed"] * 0.5 < imp["impulse"] <= 2 * imp["mass"] * imp["speed"]
+    if variant == "constrained":
+        assert 0 < imp["rebound_velocity"][0] < imp["speed"]
+        assert math.isclose(imp["rebound_velocity"][0] * imp["mass"],
+                            imp["impulse"] - imp["mass"] * imp["speed"], rel_tol=1e-6)
     c = s["conservation"]
     assert c["energy_rel_drift"] < 1e-10 and c["momentum_rel_error"] < 1e-10
     r = s["record"]
@@ -78,10 +91,14 @@ def test_results_h5(demo_out, summary):
                 assert f[f"{v}/velocity/{name}"].shape == (3, n_t)
                 assert f[f"{v}/velocity_elastic/{name}"].shape == (3, n_t)
                 assert f[f"{v}/spectrum/{name}"].shape == f[f"{v}/spectrum/freq"].shape
-        # after the pulse the constrained horse drifts at +0.1 m/s along x: the rigid part
-        i0 = int(np.searchsorted(f["constrained/time"][:], 1.0))
+        # after the contact the constrained horse drifts along +x at the rebound velocity
+        # the contact found (the rigid part: full minus elastic signal)
+        imp = summary["variants"]["constrained"]["impact"]
+        t_sep = imp["episodes"][-1]["t_end"]
+        i0 = int(np.searchsorted(f["constrained/time"][:], t_sep + 1e-9))
         d = f["constrained/velocity/belly"][0, i0:] - f["constrained/velocity_elastic/belly"][0, i0:]
-        assert np.allclose(d, 0.1, rtol=1e-9)
+        assert np.allclose(d, imp["rebound_velocity"][0], rtol=1e-9)
+        assert 0.5 * 0.1 < imp["rebound_velocity"][0] < 0.1
 
 
 def test_report(demo_out):

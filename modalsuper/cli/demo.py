@@ -1,4 +1,5 @@
-"""``modalsuper demo [--out DIR] [--quick] [--quiet]``: the paper's horse-wall experiment."""
+"""``modalsuper demo [--out DIR] [--quick] [--wall contact|pulse] [--quiet]``: the paper's
+horse-wall experiment."""
 
 from __future__ import annotations
 
@@ -20,6 +21,10 @@ def add_parser(sub):
                    help="output folder (default: demo-out)")
     p.add_argument("--quick", action="store_true",
                    help="30 modes and a record of at most 120 s (default: 100 modes, 600 s)")
+    p.add_argument("--wall", choices=("contact", "pulse"), default="contact",
+                   help="contact: the rigid wall as a unilateral contact, force found by the "
+                        "solver (default); pulse: the prescribed pulse (1 + e) m v, for "
+                        "comparison (it does work a rigid wall never does)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
     add_progress_options(p)
@@ -39,10 +44,12 @@ def _print_table(name, s, table):
 
 
 def run(args) -> int:
+    from dataclasses import replace
+
     from ..workflows.demo import DEFAULT, QUICK, VARIANTS, run_demo, write_demo
 
     say = progress_printer(args)
-    config = QUICK if args.quick else DEFAULT
+    config = replace(QUICK if args.quick else DEFAULT, wall=args.wall)
     t0 = time.perf_counter()
     runs = run_demo(config, cache=not args.no_cache, progress=say)
     summary = write_demo(runs, args.out, config, figures=not args.no_figures, progress=say)

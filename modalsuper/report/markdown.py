@@ -59,6 +59,25 @@ def _freq_table(s, table, n=100):
     return _table(rows, ["mode", "freq (Hz)", "eff. mass x", "eff. mass y", "eff. mass z"])
 
 
+def _impact_line(imp):
+    if imp.get("model") != "contact":
+        return (f"- impact (prescribed pulse): speed {imp['speed']:g} m/s, pulse "
+                f"{imp['duration']:.4g} s, impulse {imp['impulse']:.6g} N s (mass "
+                f"{imp['mass']:.6g} kg); after it: rigid {imp['rigid_energy_J']:.4g} J, "
+                f"vibration {imp['elastic_energy_J']:.4g} J")
+    eps = "; ".join(f"{e['t_start']:.4g}-{e['t_end']:.4g} s, impulse {e['impulse']:.4g} N s, "
+                    f"peak {e['peak_force']:.4g} N" for e in imp["episodes"])
+    v = ", ".join(f"{x:.4g}" for x in imp["rebound_velocity"])
+    return (f"- impact (contact): speed {imp['speed']:g} m/s, mass {imp['mass']:.6g} kg; "
+            f"{len(imp['episodes'])} episode(s): {eps}; energy before "
+            f"{imp['energy_before_J']:.6g} J, after {imp['energy_after_J']:.6g} J (wall work "
+            f"{imp['work_J']:.3g} J), of which rigid {imp['rigid_energy_J']:.4g} J and vibration "
+            f"{imp['elastic_energy_J']:.4g} J; rebound velocity of the centre of mass ({v}) m/s; "
+            f"largest penetration {imp['max_penetration_m']:.2g} m; stability number "
+            f"{imp['stability']:.3g} (step {imp['dt']:.3g} s, {imp['n_modes_contact']} dynamic "
+            f"modes, {imp['n_candidates']} candidate nodes)")
+
+
 def demo_markdown(summary, tables=None) -> str:
     """The demo report as Markdown.
 
@@ -77,9 +96,14 @@ def demo_markdown(summary, tables=None) -> str:
     st = summary["settings"]
     m, mat = summary["mesh"], summary["material"]
     L = ["# modalsuper demo: the elastic horse hits a rigid wall", ""]
+    wall = (f"a rigid wall (a unilateral frictionless contact: its force, duration and "
+            f"episodes are found by the solver, `modalsuper.contact`)"
+            if st.get("wall", "contact") == "contact" else
+            f"a rigid wall modelled as a prescribed pulse (restitution {st['restitution']:g}, "
+            f"{st['shape']} of the default duration 2 L / c; `--wall pulse`: a teaching tool "
+            "that does work a rigid wall never does)")
     L += [f"After *Animal Shapes, Modal Analysis, and Visualization of Motion (II)*: the horse "
-          f"moving toward -x at {st['speed']:g} m/s hits a rigid wall (restitution "
-          f"{st['restitution']:g}, {st['shape']} pulse of the default duration 2 L / c) and "
+          f"moving toward -x at {st['speed']:g} m/s hits {wall} and "
           "bounces off; six velocity sensors (left foreleg, left hindleg, nose, left ear, tail, "
           "belly); their spectra are matched with the modal frequencies; energy and momentum "
           "are checked against the impulse. The response is the closed-form modal solution "
@@ -120,8 +144,7 @@ def demo_markdown(summary, tables=None) -> str:
         imp, c, tr = s["impact"], s["conservation"], s["truncation"]
         L += [f"- dim H0 = {s['n_rigid']} ({', '.join(s['rigid_labels'])}); FE DOFs "
               f"{s['n_dofs']}; mesh {s['mesh']['n_nodes']} nodes, {s['mesh']['n_cells']} cells",
-              f"- impact: speed {imp['speed']:g} m/s, pulse {imp['duration']:.4g} s, impulse "
-              f"{imp['impulse']:.6g} N s (mass {imp['mass']:.6g} kg)",
+              _impact_line(imp),
               f"- truncation: load participation omitted by the {len(s['freq_hz'])} modes "
               f"{tr['load_participation_omitted']:.3g} (share of F^T M^-1 F, a worst case "
               "that ignores the pulse's time shape: the half-sine's spectrum falls off above "
@@ -131,10 +154,14 @@ def demo_markdown(summary, tables=None) -> str:
         L += ["### Conservation", "",
               f"- energy after the pulse {c['energy_J']:.6g} J (before: {c['energy_before_J']:.6g}"
               f" J, work of the wall force {c['work_J']:.6g} J); relative drift "
-              f"{c['energy_rel_drift']:.2e}. The wall is a prescribed force pulse "
-              "(`WallImpact`: impulse (1 + e) m v on the contact patch), not a unilateral "
-              "contact: its work on the deforming patch is what it is, and the energy after "
-              "the pulse is not bounded by the approach energy.",
+              f"{c['energy_rel_drift']:.2e}. "
+              + ("The wall is a contact: a rigid wall does no work, so the energy after equals "
+                 "the approach energy to the accuracy of the contact step."
+                 if imp.get("model") == "contact" else
+                 "The wall is a prescribed force pulse (`WallImpact`: impulse (1 + e) m v on "
+                 "the contact patch), not a unilateral contact: its work on the deforming patch "
+                 "is what it is, and the energy after the pulse is not bounded by the approach "
+                 "energy."),
               f"- momentum change minus impulse (free directions) {c['momentum_rel_error']:.2e};"
               f" angular {c['angular_momentum_rel_error']:.2e}",
               f"- work minus energy change {c['work_rel_error']:.2e}; modal vs nodal route "

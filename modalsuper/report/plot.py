@@ -53,6 +53,7 @@ __all__ = [
     "plot_spectrum",
     "plot_frequency_table",
     "plot_conservation",
+    "plot_contact",
     "save_figure",
 ]
 
@@ -429,6 +430,61 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
 
 
 # -- saving -----------------------------------------------------------------------
+def plot_contact(t, force, t_energy, energies, *, title=None):
+    """The contact force and the energy split over the contact, in two panels.
+
+    Parameters
+    ----------
+    t : array_like, shape (K,)
+        Contact grid times, s.
+    force : array_like, shape (K,)
+        Total normal force, N.
+    t_energy : array_like, shape (n,)
+        Times of the energies, s.
+    energies : mapping of str to array_like, shape (n,)
+        Named energies, J (e.g. rigid translation, rigid rotation, elastic);
+        their sum is drawn too.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> fig = plot_contact(t, np.sin(np.pi * t), t, {"rigid": 1 - t, "elastic": t})
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['force (N)', 'energy (J)']
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    t, force, te = (np.asarray(a, dtype=np.float64) for a in (t, force, t_energy))
+    if t.shape != force.shape or t.ndim != 1:
+        raise ValueError(f"t and force must be 1-D of one shape, got {t.shape} and {force.shape}")
+    fig = Figure(figsize=(7.0, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    a1, a2 = fig.subplots(2, 1, sharex=True)
+    a1.plot(t, force, color="black", lw=1.0)
+    a1.set_ylabel("force (N)")
+    total = np.zeros_like(te)
+    for name, e in energies.items():
+        e = np.asarray(e, dtype=np.float64)
+        if e.shape != te.shape:
+            raise ValueError(f"energy {name!r} has shape {e.shape}, t_energy {te.shape}")
+        a2.plot(te, e, lw=1.0, label=name.replace("_", " "))
+        total = total + e
+    a2.plot(te, total, color="black", lw=1.2, ls="--", label="total")
+    a2.set_ylabel("energy (J)")
+    a2.set_xlabel("t (s)")
+    a2.legend(loc="best", fontsize="small")
+    if title:
+        a1.set_title(title)
+    return fig
+
+
 def save_figure(fig, path, *, dpi=100) -> Path:
     """Write a figure as PNG or SVG, by the suffix of `path`.
 

@@ -163,10 +163,14 @@ class DemoConfig:
         The sampling rule (module docstring).
     E, nu, rho : float
         Material, Pa, -, kg/m^3.
-    speed, restitution : float
-        Impact, m/s and -.
-    shape : str
-        Pulse shape.
+    wall : {"contact", "pulse"}
+        The collision: the rigid wall as a contact (`modalsuper.contact`, the
+        force found by the solver; default), or the prescribed pulse
+        (`WallImpact`, kept for comparison: it does work a rigid wall never does).
+    speed : float
+        Approach speed, m/s.
+    restitution, shape : float, str
+        The prescribed pulse's restitution and shape (``wall = "pulse"`` only).
     window : str
         Spectral window.
     quick : bool
@@ -186,6 +190,7 @@ class DemoConfig:
     shape: str = "half-sine"
     window: str = "hann"
     quick: bool = False
+    wall: str = "contact"
 
 
 DEFAULT = DemoConfig()
@@ -315,7 +320,8 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     from ..loads import WallImpact
     from ..modal.basis import effective_mass
     from ..response.modal import modal_response, observe
-    from .run import _load_norm2
+    from ..contact import RigidWall, solve_contact
+    from .run import effective_force, load_norm2
     from ..sensors import SensorSet, Signals, paper_sensors
     from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
 
@@ -345,9 +351,22 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
         f" Hz), dim H0 = {basis.n_rigid} {'(cache)' if hit else ''}")
 
     t0 = time.perf_counter()
-    wall = WallImpact(speed=config.speed, restitution=config.restitution, shape=config.shape)
-    load, v0 = wall.build(model)
-    pulse = float(load.history.duration)
+    contact = None
+    if config.wall == "contact":
+        say(f"[{variant}] contact with the rigid wall (residual flexibility, LCP per step)")
+        contact = solve_contact(basis, RigidWall(config.speed), model, t_end=config.t_max)
+        load, v0 = contact.load, contact.v0
+        pulse = float(load.t[-1])        # the force is zero from here on
+        for note in contact.info["notes"]:
+            log.warning("[%s] %s", variant, note)
+    elif config.wall == "pulse":
+        wall = WallImpact(speed=config.speed, restitution=config.restitution, shape=config.shape)
+        load, v0 = wall.build(model)
+        pulse = float(load.history.duration)
+    else:
+        raise ValueError(f'config.wall must be "contact" or "pulse", got {config.wall!r}')
+    tm["contact"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
     plan = sampling_plan(basis.freq, fs_factor=config.fs_factor, n_resolve=config.n_resolve,
                          t_max=config.t_max, window=config.window, pulse=pulse)
     fs, n_t = plan["fs"], plan["n_t"]
@@ -382,8 +401,9 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     t_bal = np.concatenate([[0.0], np.linspace(pulse, t[-1], 201)])
     r_bal = modal_response(basis, load, t_bal, v0=v0, model=model, derivatives=(0, 1))
     bal = balance(model, basis, load, r_bal)
-    Fn2 = _load_norm2(model, load.F)
-    p_all = np.concatenate([basis.phi0.T @ load.F, basis.phi.T @ load.F])
+    F_eff = effective_force(load)
+    Fn2 = load_norm2(model, F_eff)
+    p_all = np.concatenate([basis.phi0.T @ F_eff, basis.phi.T @ F_eff])
     omitted = max(1.0 - float(p_all @ p_all) / Fn2, 0.0) if Fn2 > 0 else 0.0
     eff = effective_mass(model, np.hstack([basis.phi0, basis.phi])).sum(axis=0)
     tm["conservation"] = time.perf_counter() - t0
@@ -402,9 +422,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     summary = dict(
         n_rigid=int(basis.n_rigid), rigid_labels=list(basis.rigid_labels),
         n_dofs=int(model.n_dofs), mesh=_mesh_info(body), freq_hz=basis.freq,
-        impact=dict(speed=config.speed, restitution=config.restitution, shape=config.shape,
-                    duration=pulse, impulse=float(load.history.impulse),
-                    mass=float(model.total_mass)),
+        impact=_impact(config, contact, load, pulse, r_end, model),
         record=dict(fs=fs, t_end=float(t[-1]), n_t=int(n_t), t_spectrum_start=float(t[i0]),
                     t_spectrum=float(post.n_t / fs), resolution_hz=res_hz,
                     f_top_hz=plan["f_top_hz"], nyquist_hz=plan["nyquist_hz"],
@@ -430,7 +448,24 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
         f"energy drift {bal.energy_drift:.2e}, momentum error {bal.momentum_error:.2e}")
     return dict(summary=_jsonable(summary), body=body, model=model, basis=basis,
                 table=basis.table(model), t=t, velocity=velocity, velocity_elastic=velocity_el,
-                spec_freq=freq_s, spectrum=spectrum, balance=bal, i_spectrum=i0)
+                spec_freq=freq_s, spectrum=spectrum, balance=bal, i_spectrum=i0,
+                contact=contact)
+
+
+def _impact(config, contact, load, pulse, r_end, model):
+    """The ``impact`` entry of a variant's summary (module docstring)."""
+    n_r = r_end.n_rigid
+    qd, q, w = r_end.qd[:, 0], r_end.q[:, 0], r_end.omega_all
+    rigid = 0.5 * float(qd[:n_r] @ qd[:n_r])
+    elastic = 0.5 * float(qd[n_r:] @ qd[n_r:] + (w[n_r:] * q[n_r:]) @ (w[n_r:] * q[n_r:]))
+    out = dict(speed=config.speed, mass=float(model.total_mass), rigid_energy_J=rigid,
+               elastic_energy_J=elastic)
+    if contact is None:
+        return dict(out, model="pulse", restitution=config.restitution, shape=config.shape,
+                    duration=pulse, impulse=float(load.history.impulse))
+    d = contact.to_dict()
+    first = contact.episodes[0].t_start if contact.episodes else 0.0
+    return dict(out, **d, duration=contact.t_last_separation - first)
 
 
 def run_demo(config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> dict:
@@ -498,6 +533,15 @@ def _figures(runs, fig_dir):
                                                     b.momentum[3:], pulse=(b.t_start, b.t_end)),
                              fig_dir / name)
             files.append(name)
+            c = r.get("contact")
+            if c is not None:
+                name = f"{v}_contact.png"
+                eh = c.energy_history
+                plot.save_figure(plot.plot_contact(
+                    c.t, c.total_force, eh["t"], {k: eh[k] for k in (
+                        "rigid_translation", "rigid_rotation", "elastic")},
+                    title=f"{v}: contact with the wall"), fig_dir / name)
+                files.append(name)
     except Exception as exc:  # noqa: BLE001
         return files, f"modalsuper.report.plot failed ({type(exc).__name__}: {exc}); figures incomplete"
     return files, None
@@ -543,6 +587,7 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
                       quick=config.quick, speed=config.speed, restitution=config.restitution,
                       shape=config.shape, fs_factor=config.fs_factor,
                       n_resolve=config.n_resolve, t_min=T_MIN, t_max=config.t_max,
+                      wall=config.wall,
                       window=config.window),
         variants={v: runs[v]["summary"] for v in VARIANTS},
         figures=fig_files, figures_note=fig_note,

@@ -29,7 +29,8 @@ import numpy as np
 
 from .. import tolerances as tol
 
-__all__ = ["run_scene", "RunResult", "write_results", "write_contact"]
+__all__ = ["run_scene", "RunResult", "write_results", "write_contact", "effective_force",
+           "load_norm2"]
 
 log = logging.getLogger(__name__)
 
@@ -122,7 +123,7 @@ def _build_load(spec, model, basis, t_end):
     return loads.Load.build(body, spatial, spec["direction"], hist), None, None
 
 
-def _effective_force(load):
+def effective_force(load):
     """One nodal vector standing for the load's spatial distribution (N per N of history).
 
     A `ForceHistories` (contact) is represented by its nodal impulse divided by
@@ -152,7 +153,7 @@ def _abs_impulse(load):
     return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)))
 
 
-def _load_norm2(model, F):
+def load_norm2(model, F):
     """F^T M^-1 F, (N^2 / kg): the load's size in the norm the modes split exactly."""
     from ..linalg import factorize_spd
 
@@ -218,7 +219,7 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     n_cut = int((~keep).sum())
     sset_all = SensorSet.from_body(body, sensors)
     rows = np.asarray(sset_all.C @ basis.phi)  # (3 n_s, n_modes)
-    F_eff = _effective_force(load)
+    F_eff = effective_force(load)
     p = basis.phi.T @ F_eff
     J = _abs_impulse(load)
     vq = np.zeros(basis.n_modes) if v0 is None else basis.phi.T @ (model.M @ v0)
@@ -257,7 +258,7 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
         signals[quantity] = Signals.from_rows(t, y, sset)
     timings["response"] = time.perf_counter() - t0
 
-    Fn2 = _load_norm2(model, F_eff) if load is not None else 0.0
+    Fn2 = load_norm2(model, F_eff) if load is not None else 0.0
     p_kept = np.concatenate([basis.phi0.T @ F_eff, p[keep]]) if load is not None else np.zeros(1)
     omitted = 1.0 - float(p_kept @ p_kept) / Fn2 if Fn2 > 0 else 0.0
     eff = effective_mass(model, np.hstack([basis.phi0, basis.phi[:, keep]])).sum(axis=0)
