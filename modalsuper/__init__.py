@@ -3,7 +3,8 @@
 ``import modalsuper as ms`` is enough for a whole session; the names below are
 re-exported from the stage packages, in pipeline order::
 
-    geometry -> fem -> modal -> loads -> response -> sensors -> spectra / conservation -> report
+    geometry -> fem -> modal -> loads / contact -> response -> sensors -> spectra / conservation
+             -> report
                                                                 workflows: scene, run, demo
 
 >>> import modalsuper as ms
@@ -25,7 +26,9 @@ from .geometry.shapes import DEFAULT_INSERT_BOX
 from .fem import FEModel, Material, RigidInsert
 from .modal import ModalBasis, effective_mass, get_basis
 from .loads import (HalfSine, Haversine, Hertz, Load, NodeSetForce, PatchTraction,
-                    PiecewiseLinear, PointForce, Rectangle, Tabulated, Triangle, WallImpact)
+                    ForceHistories, PiecewiseLinear, PointForce, Rectangle, Tabulated, Triangle,
+                    WallImpact)
+from .contact import ContactResult, RigidWall, solve_contact
 from .response import DirectResult, ModalResponse, Observation, integrate, modal_response, observe
 from .sensors import Sensor, SensorSet, Signals, paper_sensors
 from .spectra import amplitude_spectrum, identify, line_spectrum
@@ -43,7 +46,9 @@ __all__ = [
     "ModalBasis", "get_basis", "effective_mass",
     # loads
     "Load", "PointForce", "NodeSetForce", "PatchTraction", "Rectangle", "HalfSine", "Hertz",
-    "Haversine", "Triangle", "Tabulated", "PiecewiseLinear", "WallImpact",
+    "Haversine", "Triangle", "Tabulated", "PiecewiseLinear", "WallImpact", "ForceHistories",
+    # contact
+    "RigidWall", "solve_contact", "ContactResult",
     # response
     "modal_response", "observe", "ModalResponse", "Observation", "integrate", "DirectResult",
     # sensors, spectra, conservation

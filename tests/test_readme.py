@@ -28,4 +28,6 @@ def test_readme_python_example_runs(capsys, tmp_path, monkeypatch):
     for code in blocks:
         exec(compile(code, str(README), "exec"), {})
     out = capsys.readouterr().out
-    assert out.strip().endswith(" 1"), out  # the constrained horse has one rigid mode
+    first, second = out.strip().splitlines()[-2:]
+    assert first.endswith(" 1"), out  # the constrained horse has one rigid mode
+    assert abs(float(second.split()[0]) - 1.0) <= 1e-2, out  # the wall does no work
