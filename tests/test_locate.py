@@ -252,11 +252,8 @@ def test_boundary_triangles_and_validation():
 
 
 @pytest.mark.gmsh
-def test_horse_landmarks_are_located():
-    pytest.importorskip("gmsh", reason="the horse needs the optional gmsh extra")
-    from modalsuper.geometry import horse
-
-    body = horse(h=0.15, order=2)
+def test_horse_landmarks_are_located(coarse_horse):
+    body = coarse_horse
     names = ["left_foreleg", "left_hindleg", "nose", "left_ear", "tail", "belly"]
     assert set(names) <= set(body.landmarks)
     x = np.array([body.landmarks[k] for k in names])

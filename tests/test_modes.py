@@ -20,6 +20,12 @@ def bar_model():
 
 
 @pytest.fixture(scope="module")
+def slender_bar():
+    """1 m x 0.2 m x 0.2 m, P2: enough unknowns for the block Lanczos of ``method="auto"``."""
+    return FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+
+
+@pytest.fixture(scope="module")
 def dense(bar_model):
     K, M = bar_model.K.toarray(), bar_model.M.toarray()
     w2, V = sla.eigh(K, M)
@@ -188,10 +194,10 @@ def test_m_orthonormalize_one_and_two_passes(bar_model):
         assert np.linalg.norm(Q @ coef - off) <= 1e-10 * np.linalg.norm(off)
 
 
-def test_auto_method_picks_block_for_few_modes_of_a_larger_model():
+def test_auto_method_picks_block_for_few_modes_of_a_larger_model(slender_bar):
     from modalsuper import tolerances as tol
 
-    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+    model = slender_bar
     assert model.n_q >= tol.BLOCK_LANCZOS_MIN_DOFS
     few = int(tol.BLOCK_LANCZOS_MAX_FRACTION * model.n_q)
     a = ModalBasis.compute(model, n_modes=few)
@@ -201,22 +207,22 @@ def test_auto_method_picks_block_for_few_modes_of_a_larger_model():
     np.testing.assert_allclose(a.omega, b.omega[:few], rtol=1e-10)
 
 
-def test_block_lanczos_eigenvectors_satisfy_k_phi_equals_lambda_m_phi():
+def test_block_lanczos_eigenvectors_satisfy_k_phi_equals_lambda_m_phi(slender_bar):
     """The residual in K itself, which amplifies any high-frequency error in phi by
     lambda_max / lambda: the shift-invert residual alone does not bound it (skipping
     re-orthogonalisation passes kept the Ritz values but raised this to 5e-6)."""
-    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+    model = slender_bar
     b = ModalBasis.compute(model, n_modes=40, method="block")
     r = model.K @ b.phi - (model.M @ b.phi) * b.omega**2
     assert np.max(np.linalg.norm(r, axis=0) / np.linalg.norm(model.K @ b.phi, axis=0)) < 1e-9
 
 
-def test_f_max_reports_the_method_of_its_last_solve():
+def test_f_max_reports_the_method_of_its_last_solve(slender_bar):
     """The f_max path doubles the mode count; once it passes the block method's share
     of the DOFs the last solve is ARPACK's, and the info must say so."""
     from modalsuper import tolerances as tol
 
-    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(10, 2, 2), order=2), RUBBER)
+    model = slender_bar
     ref = ModalBasis.compute(model, n_modes=100, method="arpack")
     n_needed = int(tol.BLOCK_LANCZOS_MAX_FRACTION * model.n_q) + 5
     f_max = 0.5 * (ref.freq[n_needed - 1] + ref.freq[n_needed])

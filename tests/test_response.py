@@ -286,13 +286,11 @@ def test_rectangle_rigid_displacement_closed_form():
 
 @pytest.mark.slow
 @pytest.mark.gmsh
-def test_wall_impact_on_the_horse():
+def test_wall_impact_on_the_horse(coarse_horse):
     """The paper's scene on the built-in horse: momentum reversed, sensors observed."""
-    pytest.importorskip("gmsh")
-    from modalsuper.geometry.shapes import horse
     from modalsuper.sensors import SensorSet, paper_sensors
 
-    body = horse(h=0.15, order=2)
+    body = coarse_horse
     model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))
     basis = ModalBasis.compute(model, n_modes=20)
     e, speed = 0.8, 1.0

@@ -179,11 +179,8 @@ def test_signals_csv_round_trip(tmp_path, sset):
 
 
 @pytest.mark.gmsh
-def test_paper_sensors_on_the_horse():
-    pytest.importorskip("gmsh", reason="the horse needs the optional gmsh extra")
-    from modalsuper.geometry import horse
-
-    body = horse(h=0.15, order=2)
+def test_paper_sensors_on_the_horse(coarse_horse):
+    body = coarse_horse
     sset = SensorSet.from_body(body, paper_sensors())
     assert sset.C.shape == (18, 3 * body.n_points)
     np.testing.assert_allclose(sset.C @ body.points.ravel(), sset.positions.ravel(),
