@@ -1,5 +1,7 @@
-"""Every public name has a docstring, and documented parameters match the signature (python-control's habit)."""
+"""Every public name has a docstring, documented parameters match the signature (python-control's
+habit), and the examples of every module run."""
 
+import doctest
 import importlib
 import inspect
 import pkgutil
@@ -10,6 +12,16 @@ import modalsuper
 
 MODULES = sorted(m.name for m in pkgutil.walk_packages(modalsuper.__path__, "modalsuper.")
                  if not m.name.split(".")[-1].startswith("_") and ".cli" not in m.name)
+
+#: Every module whose docstrings may hold examples: the package, its private modules too
+#: (their examples are tests as well), not ``__main__`` (importing it runs the CLI).
+ALL_MODULES = ["modalsuper"] + sorted(m.name for m in pkgutil.walk_packages(modalsuper.__path__,
+                                                                             "modalsuper.")
+                                      if m.name != "modalsuper.__main__")
+
+#: Optional packages the examples of a module need (they skip without them).
+EXAMPLES_NEED = {"modalsuper.report.plot": "matplotlib",
+                 "modalsuper.geometry.shapes.primitives": "gmsh"}
 
 
 def _public(mod):
@@ -90,3 +102,15 @@ def test_the_parameter_parser_sees_a_wrong_name():
         """
 
     assert _documented_params(f.__doc__) == {"a", "b", "c"}
+
+
+@pytest.mark.parametrize("modname", ALL_MODULES)
+def test_examples_run(modname):
+    """The Examples sections (and module-level examples) of every module: doctests in the default
+    run, with the whitespace normalised as numpydoc wraps long outputs."""
+    if modname in EXAMPLES_NEED:
+        pytest.importorskip(EXAMPLES_NEED[modname],
+                            reason=f"the examples of {modname} need {EXAMPLES_NEED[modname]}")
+    mod = importlib.import_module(modname)
+    res = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert res.failed == 0, f"{modname}: {res.failed} of {res.attempted} examples failed (above)"
