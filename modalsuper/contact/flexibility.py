@@ -18,6 +18,11 @@ the supports are statically determinate), the load is first balanced
 (``f - M phi0 phi0^T f``, zero reactions), the solution then made
 M-orthogonal to H0. With a rigid insert everything is done in the reduced
 coordinates q (``u = T q``). `residual_flexibility` subtracts the kept modes.
+
+``G_c`` depends only on the model and the contact directions, not on the
+basis: with ``cache=True`` it is stored under ``<cache>/contact/<key>.npy``
+(the key hashes the mesh, the materials, the constraint and B), so a second
+collision of the same body with the same wall does no factorisation.
 """
 
 from __future__ import annotations
@@ -26,8 +31,16 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+import logging
+
 from .. import tolerances as tol
+from ..cache import atomic_path, cache_dir, content_hash
 from ..linalg import factorize_spd
+
+log = logging.getLogger(__name__)
+
+#: Bump when the meaning of a stored flexibility changes.
+FORMAT_VERSION = 1
 
 __all__ = ["contact_flexibility", "residual_flexibility", "ResidualFlexibilityError"]
 
@@ -37,7 +50,7 @@ class ResidualFlexibilityError(ValueError):
     not belong to the model, or modes that are not M-orthonormal)."""
 
 
-def contact_flexibility(model, B, *, backend=None) -> np.ndarray:
+def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir_path=None) -> np.ndarray:
     """Inertia-relief elastic flexibility at the contact directions, ``B^T G_e B``.
 
     Parameters
@@ -48,15 +61,51 @@ def contact_flexibility(model, B, *, backend=None) -> np.ndarray:
         Contact directions (unit normal at each candidate node's DOFs).
     backend : str, optional
         Sparse Cholesky backend (`modalsuper.linalg.factorize_spd`).
+    cache : bool, optional
+        Read and write the on-disk cache (module docstring).
+    cache_dir_path : str or path-like, optional
+        Cache root (default `modalsuper.cache.cache_dir`).
 
     Returns
     -------
     ndarray, shape (n_c, n_c)
         Symmetric positive semi-definite, m/N.
     """
+    B = sp.csc_matrix(B, dtype=np.float64)
+    if not cache:
+        return _compute(model, B, backend)
+    from ..modal.cache import model_fingerprint
+
+    B.sort_indices()
+    key = content_hash("contact-flexibility", FORMAT_VERSION, model.body.points,
+                       model.body.cells, model_fingerprint(model), B.indptr, B.indices, B.data)
+    try:
+        path = cache_dir(cache_dir_path, sub="contact") / f"{key}.npy"
+    except OSError as exc:
+        log.warning("contact-flexibility cache unusable (%s); computing without it", exc)
+        return _compute(model, B, backend)
+    if path.is_file():
+        try:
+            Gc = np.load(path, allow_pickle=False)
+            if Gc.shape == (B.shape[1], B.shape[1]) and np.all(np.isfinite(Gc)):
+                return Gc
+        except (OSError, ValueError) as exc:
+            log.warning("contact-flexibility cache file %s unreadable (%s); recomputing",
+                        path, exc)
+    Gc = _compute(model, B, backend)
+    try:
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.save(fh, Gc, allow_pickle=False)
+    except OSError as exc:
+        log.warning("could not write the contact-flexibility cache (%s)", exc)
+    return Gc
+
+
+def _compute(model, B, backend):
     K, M = model.reduced()
-    B = sp.csc_matrix(B)
-    Br = np.asarray((B.T @ model.T).T.todense()) if model.T is not None else B.toarray()
+    Br_sp = (model.T.T @ B).tocsc() if model.T is not None else B
+    Br = Br_sp.toarray()
     R0 = np.asarray(model.rigid_modes_reduced(), dtype=np.float64)
     n_q, n_r = R0.shape
     # M-orthonormal H0 in q
@@ -74,7 +123,7 @@ def contact_flexibility(model, B, *, backend=None) -> np.ndarray:
     X = np.zeros((n_q, Br.shape[1]))
     X[free] = fac.solve(np.ascontiguousarray(F[free]))
     X -= phi0 @ (Mphi0.T @ X)               # M-orthogonal to H0
-    Gc = Br.T @ X
+    Gc = np.asarray(Br_sp.T @ X)            # B is sparse: only the rows it touches
     return 0.5 * (Gc + Gc.T)
 
 

@@ -24,7 +24,7 @@ from .. import tolerances as tol
 __all__ = ["solve_lcp"]
 
 
-def solve_lcp(D, b, active=None, *, max_iter=None):
+def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
     """Solve ``w = b + D lam``, ``lam >= 0``, ``w >= 0``, ``lam . w = 0``.
 
     Parameters
@@ -38,6 +38,10 @@ def solve_lcp(D, b, active=None, *, max_iter=None):
     max_iter : int, optional
         Pivoting passes before the NNLS fallback (default
         `tolerances.LCP_MAX_ITER`).
+    factors : dict, optional
+        A cache of Cholesky factors of the active blocks of D, keyed by the
+        active set, kept by the caller between calls with the same D (a
+        contact step's active set rarely changes).
 
     Returns
     -------
@@ -69,9 +73,16 @@ def solve_lcp(D, b, active=None, *, max_iter=None):
         lam = np.zeros(n)
         if A.any():
             idx = np.flatnonzero(A)
+            key = A.tobytes() if factors is not None else None
             try:
-                lam[idx] = sla.solve(D[np.ix_(idx, idx)], -b[idx], assume_a="pos",
-                                     check_finite=False)
+                fac = factors.get(key) if factors is not None else None
+                if fac is None:
+                    fac = sla.cho_factor(D[np.ix_(idx, idx)], check_finite=False)
+                    if factors is not None:
+                        if len(factors) >= tol.LCP_FACTOR_CACHE:
+                            factors.clear()
+                        factors[key] = fac
+                lam[idx] = sla.cho_solve(fac, -b[idx], check_finite=False)
             except (sla.LinAlgError, ValueError):
                 break
         w = b + D @ lam

@@ -100,9 +100,11 @@ class _Rigid:
         self.I6 = T6.T @ MT6
         self.G6 = MT6.T @ phi0
         self.m = model.total_mass
+        # H0 coordinates -> (centre-of-mass translation, rotation): phi0 q = T6 (P q)
+        self.P = np.linalg.lstsq(self.I6, self.G6, rcond=None)[0]
 
     def velocities(self, qd_r):
-        c = np.linalg.lstsq(self.I6, self.G6 @ qd_r, rcond=None)[0]
+        c = self.P @ qd_r
         return c[:3], c[3:]
 
     def energies(self, qd_r):
@@ -110,7 +112,8 @@ class _Rigid:
         return 0.5 * self.m * float(v @ v), 0.5 * float(w @ self.I6[3:, 3:] @ w)
 
 
-def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400_000):
+def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400_000,
+                  cache=True, cache_dir=None):
     """Collision of `model` with a rigid wall, solved through `basis`.
 
     Parameters
@@ -130,6 +133,12 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         Sparse Cholesky backend for the residual flexibility.
     max_steps : int, optional
         Limit on contact steps over all episodes.
+    cache : bool, optional
+        Keep the inertia-relief flexibility at the candidates on disk
+        (`contact_flexibility`), so that a second solve on the same body and
+        wall does no factorisation.
+    cache_dir : str or path-like, optional
+        Cache root (default `modalsuper.cache.cache_dir`).
 
     Returns
     -------
@@ -196,7 +205,8 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     notes = []
     for widen in range(MAX_WIDEN + 1):
         out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est,
-                     horizon, rigid, backend, max_steps, timings, notes)
+                     horizon, rigid, dict(backend=backend, cache=cache, cache_dir_path=cache_dir),
+                     max_steps, timings, notes)
         extra = out.pop("penetrating")
         if extra.size == 0:
             break
@@ -262,11 +272,11 @@ def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est):
 
 
 def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est, horizon,
-           rigid, backend, max_steps, timings, notes):
+           rigid, flex, max_steps, timings, notes):
     normal = np.asarray(wall.normal)
     t0 = time.perf_counter()
     B = _dof_rows(nodes, normal, model.n_dofs)
-    Gc = contact_flexibility(model, B, backend=backend)
+    Gc = contact_flexibility(model, B, **flex)
     timings["residual_flexibility"] = timings.get("residual_flexibility", 0.0) + \
         time.perf_counter() - t0
     t1 = time.perf_counter()
@@ -285,7 +295,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_e
     mid_fk1 = np.array([x[4] / h for x in a])
     mid_c = np.array([x[0] for x in a])
     mid_a0 = np.array([x[2] for x in a])
-    Dfac = sla.cho_factor(D)
+    factors = {}                          # Cholesky factors of D per active set
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()
 
@@ -315,8 +325,8 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_e
         qn0, vn0 = q[n_dyn:].copy(), v[n_dyn:].copy()
         lam = np.zeros(nodes.size)
         active = np.zeros(nodes.size, dtype=bool)
-        ts, fs = [t], [lam.copy()]
-        E_hist.append(_energies(t, qd_, vd_, omega_all[:n_dyn], lam, R, rigid, n_r))
+        moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
+        Qs, Vs, Ls, Fk = [qd_], [vd_], [lam], [np.zeros(n_dyn)]
         zero_run, k = 0, 0
         while zero_run < LINGER_STEPS:
             k += 1
@@ -324,40 +334,47 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_e
             if n_steps > max_steps:
                 raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
                                    f"of {h:.3g} s")
-            fk = Wd.T @ lam
+            fk = Fk[-1]
             qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
             vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
-            qn, _ = _free(qn0, vn0, omega_all[n_dyn:], k * h)
-            b = g0c + Wd @ qf + Wn @ qn
-            lam_new, active, _ = solve_lcp(D, b, active)
+            b = g0c + Wd @ qf
+            if moving_qs:
+                b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
+            lam_new, active, _ = solve_lcp(D, b, active, factors=factors)
             fk1 = Wd.T @ lam_new
-            q_new = qf + C[4] * fk1
-            v_new = vf + C[6] * fk1
-            g = b + D @ lam_new
-            pen = max(pen, float(-g.min()))
-            # mid-step gap (force linear over the step)
-            qm = mid_c * qd_ + mid_a0 * vd_ + mid_fk * fk + mid_fk1 * fk1
-            qnm, _ = _free(qn0, vn0, omega_all[n_dyn:], (k - 0.5) * h)
-            gm = g0c + Wd @ qm + Wn @ qnm + R @ (0.5 * (lam + lam_new))
-            pen_mid = max(pen_mid, float(-gm.min()))
-            if other.size:
-                go = g0o + Wo[:, :n_dyn] @ q_new + Wo[:, n_dyn:] @ qn
-                bad = go < -tol.PENETRATION_RTOL * pen_scale
-                if bad.any():
-                    penetrating = np.union1d(penetrating, other[bad])
-            qd_, vd_, lam = q_new, v_new, lam_new
-            t_k = t + k * h
-            ts.append(t_k)
-            fs.append(lam.copy())
-            E_hist.append(_energies(t_k, qd_, vd_, omega_all[:n_dyn], lam, R, rigid, n_r))
+            qd_ = qf + C[4] * fk1
+            vd_ = vf + C[6] * fk1
+            pen = max(pen, float(-(b + D @ lam_new).min()))
+            Qs.append(qd_)
+            Vs.append(vd_)
+            Ls.append(lam_new)
+            Fk.append(fk1)
+            lam = lam_new
             zero_run = zero_run + 1 if not lam.any() else 0
-        if penetrating.size:
-            break
+        # the checks of the segment, in one pass: mid-step gaps (force linear over each
+        # step), other boundary nodes near the wall, the energy split
+        Q, V, Lm, FK = (np.array(x) for x in (Qs, Vs, Ls, Fk))
+        seg_t = t + h * np.arange(k + 1)
+        QM = mid_c * Q[:-1] + mid_a0 * V[:-1] + mid_fk * FK[:-1] + mid_fk1 * FK[1:]
+        GM = g0c + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
+        if moving_qs:
+            QN = np.array([_free(qn0, vn0, omega_all[n_dyn:], tau)[0] for tau in seg_t - t])
+            GM += 0.5 * (QN[:-1] + QN[1:]) @ Wn.T   # (the mid-step free motion, to O(h^2))
+        pen_mid = max(pen_mid, float(-GM.min()))
+        if other.size:
+            GO = g0o + Q @ Wo[:, :n_dyn].T
+            if moving_qs:
+                GO += QN @ Wo[:, n_dyn:].T
+            bad = (GO < -tol.PENETRATION_RTOL * pen_scale).any(axis=0)
+            if bad.any():
+                penetrating = np.union1d(penetrating, other[bad])
+                break
+        E_hist.extend(_energies_batch(seg_t, Q, V, omega_all[:n_dyn], Lm, R, rigid, n_r))
+        ts, fs = seg_t, Lm
         # back to the full state: the quasi-static modes by their free motion plus the
         # (small) response to the segment's force, exactly
         t_seg_end = ts[-1]
-        seg_t = np.array(ts)
-        seg_f = np.array(fs).T
+        seg_f = np.ascontiguousarray(fs.T)
         qn_end, vn_end = _forced_quasi_static(qn0, vn0, omega_all[n_dyn:], Wn, seg_t, seg_f)
         q = np.concatenate([qd_, qn_end])
         v = np.concatenate([vd_, vn_end])
@@ -375,7 +392,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_e
               enumerate(("t", "rigid_translation", "rigid_rotation", "elastic"))} if E_hist else {}
     return dict(t=tt, force=ff, episodes=episodes, pen=pen, pen_mid=pen_mid, rho=rho, h=h, N=N,
                 r_size=float(np.linalg.eigvalsh(R).max()) if R.size else 0.0, R=R, energy=energy,
-                penetrating=penetrating, backend=backend)
+                penetrating=penetrating, backend=flex["backend"])
 
 
 def _free(q, v, omega, tau):
@@ -401,15 +418,20 @@ def _forced_quasi_static(q0, v0, omega, Wn, t, f):
     return qf + Qb[:, -1], vf + Vb[:, -1]
 
 
-def _energies(t, q, v, omega, lam, R, rigid, n_r):
-    tr, rot = rigid.energies(v[:n_r])
-    el = 0.5 * float(v[n_r:] @ v[n_r:] + (omega[n_r:] * q[n_r:]) @ (omega[n_r:] * q[n_r:]))
-    return t, tr, rot, el + 0.5 * float(lam @ R @ lam)
+def _energies_batch(t, Q, V, omega, L, R, rigid, n_r):
+    """(t, rigid translation, rigid rotation, elastic) rows for states Q, V (n, n_dyn)."""
+    C = V[:, :n_r] @ rigid.P.T                       # (n, 6): v_com, angular velocity
+    tr = 0.5 * rigid.m * np.einsum("ij,ij->i", C[:, :3], C[:, :3])
+    J = rigid.I6[3:, 3:]
+    rot = 0.5 * np.einsum("ij,jk,ik->i", C[:, 3:], J, C[:, 3:])
+    el = 0.5 * (np.einsum("ij,ij->i", V[:, n_r:], V[:, n_r:])
+                + np.einsum("ij,ij->i", Q[:, n_r:] * omega[n_r:], Q[:, n_r:] * omega[n_r:])
+                + np.einsum("ij,jk,ik->i", L, R, L))
+    return list(zip(t, tr, rot, el))
 
 
 def _rotation_angle(q_r, rigid):
-    c = np.linalg.lstsq(rigid.I6, rigid.G6 @ q_r, rcond=None)[0]
-    return c[3:]
+    return (rigid.P @ q_r)[3:]
 
 
 def _episodes(t, f, qd_r_after, rigid, h):
@@ -455,12 +477,16 @@ def _next_touch(q, v, t, horizon, points, band, normal, d, Phi, omega, *, slack)
     r0 = g0 + W[:, ~el] @ q[~el]
     s = W[:, ~el] @ v[~el]
     lb0 = r0 - e
-    # earliest time the lower bound can reach zero
-    t_lb = np.full(band.size, np.inf)
-    t_lb[lb0 <= 0] = 0.0
-    m = (lb0 > 0) & (s < 0)
-    t_lb[m] = lb0[m] / -s[m]
-    t_first = t + float(t_lb.min())
+    # the interval [t_on, t_off] (relative to t) where the lower bound r0 + s tau - e <= 0
+    t_on = np.full(band.size, np.inf)
+    t_off = np.full(band.size, np.inf)
+    low = lb0 <= 0
+    t_on[low] = 0.0
+    m = ~low & (s < 0)
+    t_on[m] = lb0[m] / -s[m]
+    m = low & (s > 0)
+    t_off[m] = -lb0[m] / s[m]
+    t_first = t + float(t_on.min())
     if not np.isfinite(t_first) or t_first > horizon:
         return None
     f_top = float(omega.max()) / (2 * np.pi) if omega.size else 0.0
@@ -471,7 +497,9 @@ def _next_touch(q, v, t, horizon, points, band, normal, d, Phi, omega, *, slack)
     while ta < horizon:
         tb_ = min(ta + chunk * dts, horizon)
         ts = np.linspace(ta, tb_, max(int(round((tb_ - ta) / dts)), 1) + 1)
-        live = np.flatnonzero(t + t_lb <= tb_)
+        live = np.flatnonzero((t + t_on <= tb_) & (t + t_off >= ta))
+        if not live.size and not np.any(t + t_on > tb_):
+            return None          # no node can come back: the bound excludes every one
         if live.size:
             gq = _gaps(q, v, omega, ts - t, W[live], g0[live])
             neg = np.flatnonzero((gq < 0).any(axis=0))

@@ -26,7 +26,8 @@ import numpy as np
 from ..cache import atomic_path, cache_dir, content_hash
 from .basis import ModalBasis
 
-__all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "FORMAT_VERSION", "CacheWarning"]
+__all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "model_fingerprint",
+           "FORMAT_VERSION", "CacheWarning"]
 
 log = logging.getLogger(__name__)
 
@@ -43,14 +44,14 @@ def basis_key(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None) ->
     return content_hash(
         "modal-basis", FORMAT_VERSION,
         model.body.points, model.body.cells,
-        _model_fingerprint(model),
+        model_fingerprint(model),
         {"n_modes": None if n_modes is None else int(n_modes),
          "f_max": None if f_max is None else float(f_max),
          "tol_eig": float(tol_eig), "shift_hz": None if shift_hz is None else float(shift_hz)},
     )
 
 
-def _model_fingerprint(model):
+def model_fingerprint(model):
     """Materials, their cells, the constraint and the assembler, as hashable parts."""
     mats = {name: [m.E, m.nu, m.rho] for name, m in model.materials.items()}
     c = model.constraint
