@@ -170,11 +170,48 @@ def test_rod_with_poisson_and_an_impact_between_grid_times():
     assert abs(res.energy_after / res.energy_before - 1) <= 5e-3
 
 
-def test_rod_energy_error_shrinks_with_the_step(rod):
+def test_rod_energy_error_converges_about_as_h_squared(rod):
+    """Energy error of the wall's work against the step: a log-log slope of at least 1.5."""
     model, basis = rod
-    h0 = 2 * L / C0 / 200
-    err = [abs(solve_contact(basis, RigidWall(V, dt=h), model).work) for h in (h0, h0 / 4)]
-    assert err[1] < err[0] / 2
+    h0 = 2 * L / C0 / 100
+    hs = h0 / 2.0 ** np.arange(4)
+    err = [abs(solve_contact(basis, RigidWall(V, dt=h), model, cache=False).work) for h in hs]
+    slope = np.polyfit(np.log(hs), np.log(err), 1)[0]
+    assert slope >= 1.5, (err, slope)
+
+
+def test_flexibility_cache_is_read_and_keyed_by_the_directions(rod, tmp_path, monkeypatch):
+    from modalsuper.contact import flexibility as fl
+    model, basis = rod
+    nodes = np.flatnonzero(np.isclose(model.body.points[:, 0], 0.0))
+    B = np.zeros((model.n_dofs, nodes.size))
+    B[3 * nodes, np.arange(nodes.size)] = 1.0
+    G1 = fl.contact_flexibility(model, B, cache=True, cache_dir_path=tmp_path)
+    assert len(list((tmp_path / "contact").glob("*.npy"))) == 1
+
+    def boom(*a, **k):
+        raise AssertionError("recomputed despite the cache")
+    monkeypatch.setattr(fl, "_compute", boom)
+    np.testing.assert_array_equal(fl.contact_flexibility(model, B, cache=True,
+                                                         cache_dir_path=tmp_path), G1)
+    with pytest.raises(AssertionError, match="recomputed"):   # other directions: other key
+        fl.contact_flexibility(model, 2.0 * B, cache=True, cache_dir_path=tmp_path)
+
+
+def test_box_with_a_rigid_insert_bounces_without_work():
+    """The paper's constrained set-up on a box: insert free along x only, dim H0 = 1."""
+    body = box_mesh(0.8, 0.2, 0.2, n=(8, 2, 2), order=2)
+    ins = cells_in_box(body, (0.3, 0.05, 0.05), (0.5, 0.15, 0.15))
+    body = body.with_regions(insert=ins, flesh=np.setdiff1d(np.arange(body.n_cells), ins))
+    model = FEModel.from_body(body, Material(E=E, nu=0.3, rho=RHO),
+                              constraints=RigidInsert(free=("x",)))
+    basis = ModalBasis.compute(model, n_modes=30)
+    res = solve_contact(basis, RigidWall(V), model, cache=False)
+    assert basis.n_rigid == 1
+    assert abs(res.energy_after / res.energy_before - 1) <= 5e-3
+    m = model.total_mass
+    assert 0 < res.rebound_velocity[0] <= V
+    assert res.impulse == pytest.approx(m * (V + res.rebound_velocity[0]), rel=1e-6)
 
 
 # -- bad input -------------------------------------------------------------------------------
