@@ -57,7 +57,7 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
     >>> import numpy as np
     >>> D = np.array([[2.0, 1.0], [1.0, 2.0]])
     >>> lam, active, _ = solve_lcp(D, np.array([-1.0, 1.0]))
-    >>> lam.tolist(), active.tolist()
+    >>> lam.round(12).tolist(), active.tolist()
     ([0.5, 0.0], [True, False])
     """
     b = np.asarray(b, dtype=np.float64)

@@ -1,12 +1,14 @@
 """The paper's experiment on the built-in horse, end to end (``modalsuper demo``).
 
 An elastic horse (E = 1 MPa, nu = 0.3, rho = 1000 kg/m^3, P2 tetrahedra)
-moving toward -x at 0.1 m/s hits a rigid wall (restitution 1, half-sine
-pulse of the default `WallImpact` duration) and bounces off. Six velocity
-sensors (`sensors.paper_sensors`: left foreleg, left hindleg, nose, left
-ear, tail, belly) record it; their spectra are matched to the modal
-frequencies, and energy and momentum are checked against the impulse. Two
-variants:
+moving toward -x at 0.1 m/s hits a rigid wall and bounces off. The wall is a
+unilateral frictionless contact (`modalsuper.contact.solve_contact`: the force,
+its duration and episodes are found by the solver, and the wall does no
+work); ``wall = "pulse"`` (``--wall pulse``) replaces it by the prescribed
+pulse of `WallImpact` for comparison. Six velocity sensors
+(`sensors.paper_sensors`: left foreleg, left hindleg, nose, left ear, tail,
+belly) record it; their spectra are matched to the modal frequencies, and
+energy and momentum are checked against the impulse. Two variants:
 
 - ``constrained``: a rigid block (`DEFAULT_INSERT_BOX`) in the torso, free
   along x only (the paper's Fig. 3 / Table 2; dim H0 = 1);
@@ -61,8 +63,16 @@ summary.json
     ``freq_hz``
         Elastic frequencies, Hz, ascending (mode 1 first).
     ``impact``
-        ``speed`` (m/s), ``duration`` (s, the pulse), ``impulse`` (N s,
-        ``(1 + e) m v``), ``mass`` (kg).
+        ``model`` (``"contact"`` or ``"pulse"``), ``speed`` (m/s),
+        ``duration`` (s, first touch to last separation, or the pulse),
+        ``impulse`` (N s), ``mass`` (kg), ``rigid_energy_J`` and
+        ``elastic_energy_J`` (after the contact). With the contact also
+        ``episodes`` ([{t_start, t_end, duration, impulse, peak_force,
+        com_velocity, angular_velocity}]), ``energy_before_J``,
+        ``energy_after_J``, ``work_J``, ``max_penetration_m`` (grid and
+        mid-step), ``rebound_velocity`` (3, m/s), ``stability``, ``dt`` (s),
+        ``n_modes_contact``, ``n_candidates``, ``residual_size`` (m/N); with
+        the pulse ``restitution`` and ``shape``.
     ``record``
         ``fs`` (Hz), ``t_end`` (s, record length), ``n_t`` (samples),
         ``t_spectrum_start`` (s, first sample used in the spectra),
@@ -112,6 +122,7 @@ results.h5
     /<variant>/spectrum/freq               (n_f,) Hz
     /<variant>/spectrum/<sensor>           (n_f,) m/s, sqrt(sum_c A_c^2) of the elastic part
     /<variant>/freq_hz                     (n_modes,) elastic frequencies
+    /<variant>/contact/...                 the contact (`modalsuper.report.hdf5` layout)
     attrs of /<variant>: n_rigid, fs, t_spectrum_start, summary (JSON of the variant)
 
 with ``<variant>`` in ``constrained``, ``free``; each sensor dataset has the
@@ -129,6 +140,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+
+from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "write_demo", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -273,23 +286,6 @@ def _mesh_info(body):
                 order=int(body.order), n_dofs=int(3 * body.points.shape[0]))
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    return x
-
-
 def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> dict:
     """One variant of the experiment: body, modes, impact, signals, spectra, balance.
 
@@ -318,10 +314,9 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     from ..fem.model import FEModel, Material
     from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
     from ..loads import WallImpact
-    from ..modal.basis import effective_mass
     from ..response.modal import modal_response, observe
     from ..contact import RigidWall, solve_contact
-    from .run import effective_force, load_norm2
+    from ..response.truncation import truncation_report
     from ..sensors import SensorSet, Signals, paper_sensors
     from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
 
@@ -401,11 +396,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     t_bal = np.concatenate([[0.0], np.linspace(pulse, t[-1], 201)])
     r_bal = modal_response(basis, load, t_bal, v0=v0, model=model, derivatives=(0, 1))
     bal = balance(model, basis, load, r_bal)
-    F_eff = effective_force(load)
-    Fn2 = load_norm2(model, F_eff)
-    p_all = np.concatenate([basis.phi0.T @ F_eff, basis.phi.T @ F_eff])
-    omitted = max(1.0 - float(p_all @ p_all) / Fn2, 0.0) if Fn2 > 0 else 0.0
-    eff = effective_mass(model, np.hstack([basis.phi0, basis.phi])).sum(axis=0)
+    trunc = truncation_report(model, basis, load)
     tm["conservation"] = time.perf_counter() - t0
 
     from ..fem.constraints import MOTIONS
@@ -430,8 +421,8 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
                     t_needed_s=plan["t_needed_s"], capped=plan["capped"],
                     unresolved=_clusters_of(basis.freq, config.n_resolve, res_hz),
                     aliased=[a.mode for a in aliased]),
-        truncation=dict(load_participation_omitted=omitted,
-                        effective_mass_kept=dict(zip(MOTIONS, map(float, eff)))),
+        truncation={k: trunc[k] for k in ("load_participation_omitted",
+                                          "effective_mass_kept")},
         conservation=dict(energy_rel_drift=bal.energy_drift,
                           momentum_rel_error=bal.momentum_error,
                           angular_momentum_rel_error=bal.angular_momentum_error,
@@ -446,7 +437,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     )
     say(f"[{variant}] fs {fs:g} Hz, T {t[-1]:.4g} s ({n_t} samples); conservation: "
         f"energy drift {bal.energy_drift:.2e}, momentum error {bal.momentum_error:.2e}")
-    return dict(summary=_jsonable(summary), body=body, model=model, basis=basis,
+    return dict(summary=jsonable(summary), body=body, model=model, basis=basis,
                 table=basis.table(model), t=t, velocity=velocity, velocity_elastic=velocity_el,
                 spec_freq=freq_s, spectrum=spectrum, balance=bal, i_spectrum=i0,
                 contact=contact)
@@ -475,31 +466,25 @@ def run_demo(config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> di
 
 
 def _write_h5(runs, path):
-    import h5py
+    def fill(f):
+        for v, r in runs.items():
+            g = f.create_group(v)
+            g.create_dataset("time", data=r["t"])
+            write_signals(g, r["velocity"], "velocity")
+            write_signals(g, r["velocity_elastic"], "velocity_elastic")
+            g.create_dataset("spectrum/freq", data=r["spec_freq"])
+            for i, name in enumerate(r["velocity"].names):
+                g.create_dataset(f"spectrum/{name}", data=r["spectrum"][i])
+            g.create_dataset("freq_hz", data=r["basis"].freq)
+            if r.get("contact") is not None:
+                write_contact(g, r["contact"])
+            s = r["summary"]
+            g.attrs["n_rigid"] = s["n_rigid"]
+            g.attrs["fs"] = s["record"]["fs"]
+            g.attrs["t_spectrum_start"] = s["record"]["t_spectrum_start"]
+            g.attrs["summary"] = json.dumps(s)
 
-    from ..cache import atomic_path
-
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            for v, r in runs.items():
-                g = f.create_group(v)
-                g.create_dataset("time", data=r["t"])
-                for key in ("velocity", "velocity_elastic"):
-                    sig = r[key]
-                    for i, name in enumerate(sig.names):
-                        d = g.create_dataset(f"{key}/{name}", data=sig.values[i])
-                        d.attrs["position"] = np.asarray(sig.positions[i])
-                        d.attrs["units"] = sig.units
-                g.create_dataset("spectrum/freq", data=r["spec_freq"])
-                for i, name in enumerate(r["velocity"].names):
-                    g.create_dataset(f"spectrum/{name}", data=r["spectrum"][i])
-                g.create_dataset("freq_hz", data=r["basis"].freq)
-                s = r["summary"]
-                g.attrs["n_rigid"] = s["n_rigid"]
-                g.attrs["fs"] = s["record"]["fs"]
-                g.attrs["t_spectrum_start"] = s["record"]["t_spectrum_start"]
-                g.attrs["summary"] = json.dumps(s)
-    return path
+    return write_h5(path, fill)
 
 
 def _figures(runs, fig_dir):
@@ -597,7 +582,7 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     summary["timings_s"]["write"] = time.perf_counter() - t0
     summary["timings_s"]["total"] = (sum(runs[v]["summary"]["timings_s"]["total"]
                                          for v in VARIANTS) + summary["timings_s"]["write"])
-    summary = _jsonable(summary)
+    summary = jsonable(summary)
     write_report(summary, tables, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "

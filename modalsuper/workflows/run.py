@@ -1,14 +1,12 @@
 """Running a scene: each stage computes only what the outputs need.
 
-- The modal basis comes from the cache (`basis_cache.get_basis`).
+- The modal basis comes from the cache (`modalsuper.modal.get_basis`).
 - Observation rows exist only at the sensors; no nodal field is built.
 - Modes are skipped when their estimated peak contribution to every sensor is
   below ``skip_rtol`` (default `tolerances.SKIP_RTOL`) of the largest mode's,
   or when they lie above ``f_cut``; they are counted in the results.
-- The results say what the truncation left out: the load participation of the
-  omitted modes, ``1 - sum_kept p_i^2 / (F^T M^-1 F)`` (the share of the
-  load's M^-1-norm that the kept modes carry, rigid ones included), and the
-  effective mass the kept modes carry in x, y, z, rx, ry, rz.
+- The results say what the truncation left out
+  (`modalsuper.response.truncation.truncation_report`).
 
 The estimate behind the skip rule, for mode i with participation p_i, impulse
 J of the force, initial modal velocity v_i and displacement q_i:
@@ -28,9 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import tolerances as tol
+from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
+from ..response.truncation import absolute_impulse, effective_force, truncation_report
 
-__all__ = ["run_scene", "RunResult", "write_results", "write_contact", "effective_force",
-           "load_norm2"]
+__all__ = ["run_scene", "RunResult", "write_results"]
 
 log = logging.getLogger(__name__)
 
@@ -123,45 +122,6 @@ def _build_load(spec, model, basis, t_end):
     return loads.Load.build(body, spatial, spec["direction"], hist), None, None
 
 
-def effective_force(load):
-    """One nodal vector standing for the load's spatial distribution (N per N of history).
-
-    A `ForceHistories` (contact) is represented by its nodal impulse divided by
-    the absolute impulse of its histories, so that ``phi^T F_eff * _abs_impulse``
-    is the modal kick of each mode.
-    """
-    from ..loads import ForceHistories
-
-    if isinstance(load, ForceHistories):
-        J = _abs_impulse(load)
-        return load.impulse() / J if J > 0 else np.zeros(load.n_dofs)
-    return load.F
-
-
-def _abs_impulse(load):
-    """Integral of |g|, N s (the size of the kick each mode gets per unit participation)."""
-    from ..loads import ForceHistories
-
-    if load is None:
-        return 0.0
-    if isinstance(load, ForceHistories):
-        f = np.abs(load.f).sum(axis=0)
-        return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(load.t)))
-    h = load.history
-    pl = h if not hasattr(h, "piecewise_linear") else h.piecewise_linear()
-    t, f = np.asarray(pl.t), np.abs(np.asarray(pl.f))
-    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)))
-
-
-def load_norm2(model, F):
-    """F^T M^-1 F, (N^2 / kg): the load's size in the norm the modes split exactly."""
-    from ..linalg import factorize_spd
-
-    if not np.any(F):
-        return 0.0
-    return float(F @ factorize_spd(model.M).solve(F))
-
-
 def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     """Run a `Scene`: body, FE model, modes (cached), load, sensor signals.
 
@@ -181,7 +141,6 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     from ..modal.cache import get_basis
     from ..fem.constraints import RigidInsert
     from ..fem.model import FEModel, Material
-    from ..modal.basis import effective_mass
     from ..response.modal import modal_response, observe
     from ..sensors import Sensor, SensorSet, Signals
 
@@ -219,9 +178,8 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     n_cut = int((~keep).sum())
     sset_all = SensorSet.from_body(body, sensors)
     rows = np.asarray(sset_all.C @ basis.phi)  # (3 n_s, n_modes)
-    F_eff = effective_force(load)
-    p = basis.phi.T @ F_eff
-    J = _abs_impulse(load)
+    p = basis.phi.T @ effective_force(load) if load is not None else np.zeros(basis.n_modes)
+    J = absolute_impulse(load)
     vq = np.zeros(basis.n_modes) if v0 is None else basis.phi.T @ (model.M @ v0)
     w = np.where(basis.omega > 0, basis.omega, 1.0)
     k = {"displacement": -1, "velocity": 0, "acceleration": 1}
@@ -258,54 +216,19 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
         signals[quantity] = Signals.from_rows(t, y, sset)
     timings["response"] = time.perf_counter() - t0
 
-    Fn2 = load_norm2(model, F_eff) if load is not None else 0.0
-    p_kept = np.concatenate([basis.phi0.T @ F_eff, p[keep]]) if load is not None else np.zeros(1)
-    omitted = 1.0 - float(p_kept @ p_kept) / Fn2 if Fn2 > 0 else 0.0
-    eff = effective_mass(model, np.hstack([basis.phi0, basis.phi[:, keep]])).sum(axis=0)
-    f_kept = float(basis.freq[keep].max()) if keep.any() else 0.0
-    truncation = {
-        "load_participation_omitted": max(omitted, 0.0),
-        "effective_mass_kept": dict(zip(("x", "y", "z", "rx", "ry", "rz"), map(float, eff))),
-        "f_max_kept_hz": f_kept,
-        "nyquist_hz": float(info.get("nyquist_hz", np.nan)),
-    }
+    truncation = truncation_report(model, basis, load, keep,
+                                   nyquist_hz=info.get("nyquist_hz"))
+    f_kept = truncation["f_max_kept_hz"]
     if np.isfinite(truncation["nyquist_hz"]) and f_kept > truncation["nyquist_hz"]:
         log.warning("kept modes reach %.4g Hz, above the Nyquist frequency %.4g Hz: they alias",
                     f_kept, truncation["nyquist_hz"])
     run_info = {"solver": basis.info.get("solver"), "cache_hit": bool(basis.info.get("cache_hit")),
                 "n_dofs": int(model.n_dofs), "n_rigid": int(basis.n_rigid),
-                "n_modes_basis": int(basis.n_modes), "response": _jsonable(info)}
+                "n_modes_basis": int(basis.n_modes), "response": jsonable(info)}
     return RunResult(signals=signals, modes_used=np.asarray(modes_used),
                      n_skipped_negligible=int(negligible.sum()), n_skipped_cutoff=n_cut,
                      truncation=truncation, timings_s=timings, info=run_info,
                      contact=contact)
-
-
-def _jsonable(d):
-    return json.loads(json.dumps(d, default=lambda o: o.tolist() if hasattr(o, "tolist") else repr(o)))
-
-
-def write_contact(group, contact) -> None:
-    """Write a `ContactResult` under ``group["contact"]`` (layout in `write_results`).
-
-    Parameters
-    ----------
-    group : h5py.Group or h5py.File
-    contact : ContactResult
-    """
-    g = group.create_group("contact")
-    g.create_dataset("time", data=contact.t)
-    g.create_dataset("force", data=contact.total_force)
-    g.create_dataset("episodes", data=np.array(
-        [[e.t_start, e.t_end, e.impulse] for e in contact.episodes]).reshape(-1, 3))
-    g.attrs["energy_before"] = contact.energy_before
-    g.attrs["energy_after"] = contact.energy_after
-    g.attrs["work"] = contact.work
-    g.attrs["max_penetration"] = max(contact.max_penetration, contact.max_penetration_mid)
-    g.attrs["rebound_velocity"] = np.asarray(contact.rebound_velocity)
-    g.attrs["stability"] = contact.stability
-    g.attrs["dt"] = contact.dt
-    g.attrs["n_modes_contact"] = contact.n_modes_contact
 
 
 def write_results(result: RunResult, out_dir) -> Path:
@@ -329,32 +252,25 @@ def write_results(result: RunResult, out_dir) -> Path:
     Path
         The HDF5 file.
     """
-    import h5py
-
-    from ..cache import atomic_path
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.h5"
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            first = next(iter(result.signals.values()))
-            f.create_dataset("time", data=first.t)
-            g = f.create_group("signals")
-            for sig in result.signals.values():
-                for i, name in enumerate(sig.names):
-                    d = g.create_dataset(name, data=sig.values[i])
-                    d.attrs["quantity"] = sig.quantity
-                    d.attrs["units"] = sig.units
-                    d.attrs["position"] = np.asarray(sig.positions[i])
-            f.create_dataset("modes/used", data=result.modes_used)
-            f.attrs["n_skipped_negligible"] = result.n_skipped_negligible
-            f.attrs["n_skipped_cutoff"] = result.n_skipped_cutoff
-            f.attrs["truncation"] = json.dumps(result.truncation)
-            f.attrs["timings_s"] = json.dumps(result.timings_s)
-            f.attrs["info"] = json.dumps(result.info)
-            if result.contact is not None:
-                write_contact(f, result.contact)
+
+    def fill(f):
+        first = next(iter(result.signals.values()))
+        f.create_dataset("time", data=first.t)
+        for sig in result.signals.values():
+            write_signals(f, sig, "signals")
+        f.create_dataset("modes/used", data=result.modes_used)
+        f.attrs["n_skipped_negligible"] = result.n_skipped_negligible
+        f.attrs["n_skipped_cutoff"] = result.n_skipped_cutoff
+        f.attrs["truncation"] = json.dumps(jsonable(result.truncation))
+        f.attrs["timings_s"] = json.dumps(result.timings_s)
+        f.attrs["info"] = json.dumps(result.info)
+        if result.contact is not None:
+            write_contact(f, result.contact)
+
+    write_h5(path, fill)
     for sig in result.signals.values():
         sig.to_csv(out)
     return path
