@@ -85,7 +85,7 @@ def strain_energy(model, u, phi0=None):
         Nodal displacement, m.
     phi0 : ndarray, shape (n_dofs, n_rigid), optional
         M-orthonormal rigid motions to remove (``ModalBasis.phi0``); default:
-        the free rigid motions of the model (`modes.rigid_basis`).
+        the free rigid motions of the model (`modalsuper.modal.basis.rigid_basis`).
 
     Returns
     -------
