@@ -96,7 +96,6 @@ def test_contact_flexibility_is_the_elastic_spectral_sum(constrained):
     else:
         model = FEModel.from_body(body, Material(E=E, nu=0.3, rho=RHO))
     nodes = np.flatnonzero(np.isclose(body.points[:, 0], 0.0))
-    n = np.array([1.0, 0.0, 0.0])
     B = np.zeros((model.n_dofs, nodes.size))
     B[3 * nodes, np.arange(nodes.size)] = 1.0
     Gc = contact_flexibility(model, B)
@@ -216,15 +215,15 @@ def test_box_with_a_rigid_insert_bounces_without_work():
 
 # -- bad input -------------------------------------------------------------------------------
 @pytest.mark.parametrize("kwargs, exc, match", [
-    (dict(speed=0.0), ValueError, "speed must be finite and > 0, got 0.0"),
-    (dict(speed=float("nan")), ValueError, "speed must be finite and > 0"),
+    (dict(speed=0.0), ValueError, "RigidWall speed must be > 0 m/s, got 0.0"),
+    (dict(speed=float("nan")), ValueError, "RigidWall speed must be finite, got nan"),
     (dict(speed=0.1, normal=(0, 0, 0)), ValueError, "normal must be a finite non-zero"),
-    (dict(speed=0.1, gap=-1.0), ValueError, "gap must be finite and >= 0, got -1.0"),
+    (dict(speed=0.1, gap=-1.0), ValueError, "RigidWall gap must be >= 0 m, got -1.0"),
     (dict(speed=0.1, candidates=[]), ValueError, "candidates must be"),
     (dict(speed=0.1, candidates=[-1, 2]), ValueError, "candidates must be"),
-    (dict(speed=0.1, dt=0.0), ValueError, "dt must be finite and > 0"),
+    (dict(speed=0.1, dt=0.0), ValueError, "RigidWall dt must be > 0 s, got 0.0"),
     (dict(speed=0.1, n_modes_contact=-2), ValueError, "n_modes_contact must be an integer"),
-    (dict(speed="fast"), TypeError, "speed must be a real number, got 'fast'"),
+    (dict(speed="fast"), TypeError, "RigidWall speed must be a real number in m/s, got 'fast'"),
 ])
 def test_wall_validates(kwargs, exc, match):
     with pytest.raises(exc, match=match):

@@ -17,21 +17,9 @@ from typing import Optional, Union
 import numpy as np
 
 from ..geometry.validate import boundary_nodes
+from ..validation import real_number
 
 __all__ = ["RigidWall", "contact_time_estimate"]
-
-
-def _real(name, value, *, positive=False, nonneg=False):
-    if isinstance(value, bool):
-        raise TypeError(f"RigidWall {name} must be a real number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"RigidWall {name} must be a real number, got {value!r}") from None
-    if not np.isfinite(x) or (positive and x <= 0) or (nonneg and x < 0):
-        need = "> 0" if positive else ">= 0" if nonneg else "finite"
-        raise ValueError(f"RigidWall {name} must be finite and {need}, got {value!r}")
-    return x
 
 
 @dataclass(frozen=True)
@@ -76,8 +64,10 @@ class RigidWall:
     n_modes_contact: Optional[int] = None
 
     def __post_init__(self):
-        object.__setattr__(self, "speed", _real("speed", self.speed, positive=True))
-        object.__setattr__(self, "gap", _real("gap", self.gap, nonneg=True))
+        object.__setattr__(self, "speed", real_number("RigidWall speed", self.speed,
+                                                      positive=True, unit="m/s"))
+        object.__setattr__(self, "gap", real_number("RigidWall gap", self.gap, nonneg=True,
+                                                    unit="m"))
         n = np.asarray(self.normal, dtype=np.float64) if not isinstance(self.normal, str) else None
         if n is None or n.shape != (3,) or not np.all(np.isfinite(n)) or not np.linalg.norm(n):
             raise ValueError(f"RigidWall normal must be a finite non-zero 3-vector, "
@@ -100,7 +90,8 @@ class RigidWall:
             idx.setflags(write=False)
             object.__setattr__(self, "candidates", idx)
         if self.dt is not None:
-            object.__setattr__(self, "dt", _real("dt", self.dt, positive=True))
+            object.__setattr__(self, "dt", real_number("RigidWall dt", self.dt, positive=True,
+                                                       unit="s"))
         if self.n_modes_contact is not None:
             k = self.n_modes_contact
             if isinstance(k, bool) or int(k) != k or k < 0:

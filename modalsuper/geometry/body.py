@@ -25,7 +25,7 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["Body", "TET10_EDGES", "FLIP_PERMUTATION"]
+__all__ = ["Body", "TET10_EDGES", "FLIP_PERMUTATION", "as_body"]
 
 #: Vertex pairs of the six edge nodes of a 10-node tetrahedron (VTK order).
 TET10_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
@@ -199,3 +199,19 @@ class Body:
             f"extent={np.round(hi - lo, 4).tolist()}, regions={sorted(self.regions)}, "
             f"landmarks={sorted(self.landmarks)}, node_sets={sorted(self.node_sets)})"
         )
+
+
+def as_body(obj) -> Body:
+    """`obj` if it is a `Body`, else its ``.body`` (an `FEModel`'s), else a TypeError.
+
+    >>> from modalsuper.geometry.structured import box_mesh
+    >>> b = box_mesh(1.0, 1.0, 1.0, n=1)
+    >>> as_body(b) is b
+    True
+    """
+    if isinstance(obj, Body):
+        return obj
+    body = getattr(obj, "body", None)
+    if isinstance(body, Body):
+        return body
+    raise TypeError(f"expected a Body or an FEModel, got {type(obj).__name__}")

@@ -45,10 +45,11 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, replace
-from numbers import Real
 from typing import ClassVar, Optional
 
 import numpy as np
+
+from ..validation import real_number
 
 from .. import tolerances as tol
 
@@ -58,17 +59,6 @@ __all__ = [
 ]
 
 # -- validation helpers -------------------------------------------------------------
-def _real(name, value, *, positive=False, nonneg=False, unit=""):
-    if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a real number{unit and ' in ' + unit}, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and not v > 0:
-        raise ValueError(f"{name} must be > 0{unit and ' ' + unit}, got {value!r}")
-    if nonneg and not v >= 0:
-        raise ValueError(f"{name} must be >= 0{unit and ' ' + unit}, got {value!r}")
-    return v
 
 
 # -- piecewise-linear breakpoints ---------------------------------------------------
@@ -132,8 +122,8 @@ class PiecewiseLinear:
         t, f = _check_breakpoints(self.t, self.f)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "f", f)
-        _real("max_error", self.max_error, nonneg=True)
-        _real("impulse_error", self.impulse_error, nonneg=True)
+        real_number("max_error", self.max_error, nonneg=True)
+        real_number("impulse_error", self.impulse_error, nonneg=True)
 
     @property
     def n_segments(self) -> int:
@@ -192,11 +182,11 @@ class PiecewiseLinear:
 
     def shifted(self, dt) -> "PiecewiseLinear":
         """The same history delayed by `dt` seconds."""
-        return replace(self, t=self.t + _real("dt", dt))
+        return replace(self, t=self.t + real_number("dt", dt))
 
     def scaled(self, factor) -> "PiecewiseLinear":
         """The history times `factor`."""
-        return replace(self, f=self.f * _real("factor", factor))
+        return replace(self, f=self.f * real_number("factor", factor))
 
 
 # -- analytic pulses -----------------------------------------------------------------
@@ -282,12 +272,12 @@ class _Pulse:
 
     def __post_init__(self):
         cls = type(self).__name__
-        start = _real(f"{cls} start", self.start, unit="s")
-        duration = _real(f"{cls} duration", self.duration, positive=True, unit="s")
+        start = real_number(f"{cls} start", self.start, unit="s")
+        duration = real_number(f"{cls} duration", self.duration, positive=True, unit="s")
         if self.impulse is None and self.peak is None:
             raise TypeError(f"{cls} needs exactly one of impulse (N s) or peak (N), got neither")
-        imp = None if self.impulse is None else _real(f"{cls} impulse", self.impulse, unit="N s")
-        pk = None if self.peak is None else _real(f"{cls} peak", self.peak, unit="N")
+        imp = None if self.impulse is None else real_number(f"{cls} impulse", self.impulse, unit="N s")
+        pk = None if self.peak is None else real_number(f"{cls} peak", self.peak, unit="N")
         if imp is None:
             imp = pk * self.kappa * duration
         elif pk is None:
@@ -330,11 +320,11 @@ class _Pulse:
 
     def shifted(self, dt):
         """The same pulse delayed by `dt` seconds."""
-        return replace(self, start=self.start + _real("dt", dt))
+        return replace(self, start=self.start + real_number("dt", dt))
 
     def scaled(self, factor):
         """The pulse times `factor` (impulse and peak scale)."""
-        f = _real("factor", factor)
+        f = real_number("factor", factor)
         return type(self)(self.start, self.duration, impulse=self.impulse * f)
 
     # -- interpolant ---------------------------------------------------------------
@@ -367,7 +357,7 @@ class _Pulse:
             if isinstance(n_segments, bool) or int(n_segments) != n_segments or n_segments < 1:
                 raise ValueError(f"n_segments must be a positive integer, got {n_segments!r}")
             return _pl_cached(self, None, int(n_segments))
-        tol_ = tol.PL_MAX_ERROR if max_error is None else _real("max_error", max_error,
+        tol_ = tol.PL_MAX_ERROR if max_error is None else real_number("max_error", max_error,
                                                                   positive=True)
         if tol_ < 1e-13:
             raise ValueError(f"max_error must be >= 1e-13 (float64 limit), got {max_error!r}")
@@ -569,9 +559,9 @@ class Tabulated:
     def __post_init__(self):
         t, f = _check_breakpoints(self.times, self.values, "times", "values")
         raw = PiecewiseLinear(t, f)
-        imp = None if self.impulse is None else _real("Tabulated impulse", self.impulse,
+        imp = None if self.impulse is None else real_number("Tabulated impulse", self.impulse,
                                                       unit="N s")
-        pk = None if self.peak is None else _real("Tabulated peak", self.peak, unit="N")
+        pk = None if self.peak is None else real_number("Tabulated peak", self.peak, unit="N")
         if imp is not None:
             if raw.impulse == 0:
                 raise ValueError("Tabulated impulse given but the table integrates to 0")
@@ -620,11 +610,11 @@ class Tabulated:
 
     def shifted(self, dt) -> "Tabulated":
         """The same history delayed by `dt` seconds."""
-        return Tabulated(self.times + _real("dt", dt), self.values)
+        return Tabulated(self.times + real_number("dt", dt), self.values)
 
     def scaled(self, factor) -> "Tabulated":
         """The history times `factor`."""
-        return Tabulated(self.times, self.values * _real("factor", factor))
+        return Tabulated(self.times, self.values * real_number("factor", factor))
 
 
 _HISTORY_TYPES = (_Pulse, Tabulated, PiecewiseLinear)

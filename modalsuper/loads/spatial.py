@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.body import TET10_EDGES, Body
+from ..geometry.body import TET10_EDGES, as_body
 from ..geometry.validate import boundary_faces
 from ..geometry.locate import locate_points
 from ..geometry.shape_functions import shape
@@ -50,13 +50,6 @@ def direction_vector(direction) -> np.ndarray:
 
 
 # -- geometry helpers -------------------------------------------------------------------
-def _body_of(obj) -> Body:
-    if isinstance(obj, Body):
-        return obj
-    body = getattr(obj, "body", None)
-    if isinstance(body, Body):
-        return body
-    raise TypeError(f"expected a Body or an FEModel, got {type(obj).__name__}")
 
 
 _FACE_VERTS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
@@ -211,7 +204,7 @@ class PointForce(_Spatial):
             The point is outside the body (the message gives its distance to
             the surface, m).
         """
-        body = _body_of(body)
+        body = as_body(body)
         cells, xi = locate_points(body, np.asarray(self.point)[None], names=["PointForce"])
         w = np.zeros(body.n_points)
         np.add.at(w, body.cells[cells[0]], shape(body.order, xi[0]))
@@ -254,7 +247,7 @@ class NodeSetForce(_Spatial):
         ValueError
             The set carries no consistent surface weight.
         """
-        body = _body_of(body)
+        body = as_body(body)
         mask = _node_set(body, self.node_set, "NodeSetForce")
         nodes, I = _face_integrals(body)
         inset = mask[nodes]
@@ -302,7 +295,7 @@ class PatchTraction(_Spatial):
         integrals : ndarray, shape like `nodes`
             ``int_face N_a dA`` per face node, m^2 (exact on flat faces).
         """
-        body = _body_of(body)
+        body = as_body(body)
         mask = _node_set(body, self.patch, "PatchTraction")
         nodes, I = _face_integrals(body)
         full = mask[nodes].all(axis=1)
@@ -328,7 +321,7 @@ class PatchTraction(_Spatial):
         ndarray, shape (n_points,)
             ``int_patch N_a dA / area``, N per N of total force, summing to 1.
         """
-        body = _body_of(body)
+        body = as_body(body)
         nodes, I = self.faces(body)
         w = np.zeros(body.n_points)
         np.add.at(w, nodes.ravel(), I.ravel())

@@ -11,9 +11,11 @@ from typing import Optional
 
 import numpy as np
 
-from .histories import SHAPES, _real
+from ..validation import real_number
+from .histories import SHAPES
 from .load import Load
-from .spatial import PatchTraction, _body_of
+from ..geometry.body import as_body
+from .spatial import PatchTraction
 
 __all__ = ["WallImpact"]
 
@@ -66,14 +68,14 @@ class WallImpact:
     patch: str = "wall_patch"
 
     def __post_init__(self):
-        object.__setattr__(self, "speed", _real("WallImpact speed", self.speed, positive=True,
+        object.__setattr__(self, "speed", real_number("WallImpact speed", self.speed, positive=True,
                                                 unit="m/s"))
-        e = _real("WallImpact restitution", self.restitution)
+        e = real_number("WallImpact restitution", self.restitution)
         if not 0.0 <= e <= 1.0:
             raise ValueError(f"WallImpact restitution must be in [0, 1], got {self.restitution!r}")
         object.__setattr__(self, "restitution", e)
         if self.duration is not None:
-            object.__setattr__(self, "duration", _real("WallImpact duration", self.duration,
+            object.__setattr__(self, "duration", real_number("WallImpact duration", self.duration,
                                                        positive=True, unit="s"))
         if self.shape not in SHAPES:
             raise ValueError(f"WallImpact shape must be one of {sorted(SHAPES)}, "
@@ -123,7 +125,7 @@ class WallImpact:
         v0 : ndarray, shape (n_dofs,)
             ``-speed`` on every x DOF (a rigid translation, in H0), m/s.
         """
-        body = _body_of(model)
+        body = as_body(model)
         if self.patch not in body.node_sets:
             raise KeyError(f"WallImpact patch {self.patch!r} is not a node set of the body; "
                            f"it has {sorted(body.node_sets)}")

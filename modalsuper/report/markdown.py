@@ -96,8 +96,8 @@ def demo_markdown(summary, tables=None) -> str:
     st = summary["settings"]
     m, mat = summary["mesh"], summary["material"]
     L = ["# modalsuper demo: the elastic horse hits a rigid wall", ""]
-    wall = (f"a rigid wall (a unilateral frictionless contact: its force, duration and "
-            f"episodes are found by the solver, `modalsuper.contact`)"
+    wall = ("a rigid wall (a unilateral frictionless contact: its force, duration and "
+            "episodes are found by the solver, `modalsuper.contact`)"
             if st.get("wall", "contact") == "contact" else
             f"a rigid wall modelled as a prescribed pulse (restitution {st['restitution']:g}, "
             f"{st['shape']} of the default duration 2 L / c; `--wall pulse`: a teaching tool "
