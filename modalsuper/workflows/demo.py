@@ -266,21 +266,6 @@ def sampling_plan(freq_hz, *, fs_factor=FS_FACTOR, n_resolve=N_RESOLVE, t_max=60
                 t_needed_s=float(t_needed), capped=bool(t_needed > t_max))
 
 
-def _clusters_of(freq_hz, n_resolve, res_hz):
-    f = np.asarray(freq_hz[:n_resolve])
-    out, cur = [], [1]
-    for i in range(1, f.size):
-        if f[i] - f[i - 1] < res_hz:
-            cur.append(i + 1)
-        else:
-            if len(cur) > 1:
-                out.append(cur)
-            cur = [i + 1]
-    if len(cur) > 1:
-        out.append(cur)
-    return out
-
-
 def _mesh_info(body):
     return dict(n_nodes=int(body.points.shape[0]), n_cells=int(body.cells.shape[0]),
                 order=int(body.order), n_dofs=int(3 * body.points.shape[0]))
@@ -319,6 +304,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     from ..response.truncation import truncation_report
     from ..sensors import SensorSet, Signals, paper_sensors
     from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
+    from ..spectra.peaks import mode_clusters
 
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
@@ -419,7 +405,9 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
                     f_top_hz=plan["f_top_hz"], nyquist_hz=plan["nyquist_hz"],
                     df_min_hz=plan["df_min_hz"], pair=plan["pair"],
                     t_needed_s=plan["t_needed_s"], capped=plan["capped"],
-                    unresolved=_clusters_of(basis.freq, config.n_resolve, res_hz),
+                    unresolved=[list(m) for m, _ in mode_clusters(
+                        basis.freq[:config.n_resolve], basis.mode_numbers[:config.n_resolve],
+                        res_hz)],
                     aliased=[a.mode for a in aliased]),
         truncation={k: trunc[k] for k in ("load_participation_omitted",
                                           "effective_mass_kept")},
