@@ -353,6 +353,18 @@ class SensorSet:
         except ValueError:
             raise ValueError(f"no sensor {name!r}; sensors: {list(self.names)}") from None
 
+    def signals(self, t, rows) -> "Signals":
+        """`Signals` of these sensors from stacked rows (`Signals.from_rows`).
+
+        Parameters
+        ----------
+        t : array_like, shape (n_t,)
+            Sample times, s.
+        rows : array_like, shape (3 n_sensors, n_t)
+            In the layout of ``C`` (an `Observation`'s ``y``).
+        """
+        return Signals.from_rows(t, rows, self)
+
     def __repr__(self) -> str:
         return f"SensorSet({list(self.names)}, quantities={list(self.quantities)})"
 
@@ -478,6 +490,20 @@ class Signals:
     def n_t(self) -> int:
         """Number of samples."""
         return self.t.size
+
+    def samples(self, start, stop=None) -> "Signals":
+        """The samples ``start:stop`` as new `Signals` (time last).
+
+        Parameters
+        ----------
+        start : int
+            First sample index.
+        stop : int, optional
+            One past the last (default: to the end).
+        """
+        sl = slice(int(start), None if stop is None else int(stop))
+        return Signals(t=self.t[sl], values=self.values[..., sl], names=self.names,
+                       positions=self.positions, quantity=self.quantity, units=self.units)
 
     def _index(self, name):
         try:

@@ -305,6 +305,24 @@ class ModalResponse:
         """
         return _modal_rows(self._basis, self._sel, C_rows)
 
+    def signals(self, sensor_set, quantity=None, *, rigid=True):
+        """The response at a `SensorSet`, as named `Signals` (time last).
+
+        Parameters
+        ----------
+        sensor_set : SensorSet
+            Sensors of one quantity.
+        quantity : str, optional
+            Default: the sensors' quantity.
+        rigid : bool, optional
+            As in `project`.
+        """
+        kinds = sorted(set(getattr(sensor_set, "quantities", ())))
+        if len(kinds) != 1:
+            raise ValueError(f"sensor_set must be a SensorSet of one quantity, got {kinds}")
+        return sensor_set.signals(self.t, self.project(sensor_set, quantity or kinds[0],
+                                                       rigid=rigid))
+
     def project(self, C_rows, quantity="displacement", *, rigid=True) -> np.ndarray:
         """The response seen through observation rows.
 
@@ -483,6 +501,9 @@ class Observation:
     quantity : str
     info : dict
         As `ModalResponse.info`, plus ``nyquist_hz``.
+    sensors : SensorSet or None
+        The sensors when `observe` was given a `SensorSet` (then `signals`
+        gives the named view).
     """
 
     y: np.ndarray
@@ -490,6 +511,15 @@ class Observation:
     dt: float
     quantity: str
     info: dict = field(default_factory=dict)
+    sensors: object = field(default=None, repr=False)
+
+    @property
+    def signals(self):
+        """The named view of `y` (`modalsuper.sensors.Signals`), for a SensorSet observation."""
+        if self.sensors is None:
+            raise ValueError("this Observation was made with observation rows, not a SensorSet: "
+                             "no sensor names to attach (pass a SensorSet to observe)")
+        return self.sensors.signals(self.t, self.y)
 
     @property
     def n_t(self) -> int:
@@ -600,7 +630,8 @@ def observe(basis, load, C, t0, dt, n_t, quantity="displacement", *, v0=None, u0
     info["nyquist_hz"] = 0.5 / dt
     _check_periods(info, info["omega_max"], max(abs(t0), abs(t0 + dt * (n_t - 1))))
     y.setflags(write=False)
-    return Observation(y=y, t0=t0, dt=dt, quantity=quantity, info=info)
+    return Observation(y=y, t0=t0, dt=dt, quantity=quantity, info=info,
+                       sensors=C if hasattr(C, "signals") and hasattr(C, "C") else None)
 
 
 def _observe_modal(S, Cm, t0, dt, n_t, code, anchor_every, chunk, projection="blas"):

@@ -16,7 +16,6 @@ import numpy as np
 import scipy.signal as sig
 
 from ..response.modal import observe
-from ..sensors import Signals
 
 __all__ = ["WindowInfo", "window_info", "amplitude_spectrum", "elastic_signals"]
 
@@ -274,6 +273,6 @@ def elastic_signals(basis, load, sensor_set, t0, dt, n_t, quantity=None, *, v0=N
     if "rigid" in observe_options:
         raise TypeError("elastic_signals always removes the rigid part; use observe for "
                         "rigid=True")
-    obs = observe(basis, load, sensor_set.C, t0, dt, n_t, quantity, v0=v0, u0=u0,
+    obs = observe(basis, load, sensor_set, t0, dt, n_t, quantity, v0=v0, u0=u0,
                   model=model, modes=modes, rigid=False, **observe_options)
-    return Signals.from_rows(obs.t, obs.y, sensor_set)
+    return obs.signals

@@ -302,7 +302,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     from ..response.modal import modal_response, observe
     from ..contact import RigidWall, solve_contact
     from ..response.truncation import truncation_report
-    from ..sensors import SensorSet, Signals, paper_sensors
+    from ..sensors import SensorSet, paper_sensors
     from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
     from ..spectra.peaks import mode_clusters
 
@@ -356,15 +356,14 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     full = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", **kw)
     elas = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", rigid=False, **kw)
     t = full.t
-    velocity = Signals.from_rows(t, full.y, sset)
-    velocity_el = Signals.from_rows(t, elas.y, sset)
+    velocity, velocity_el = full.signals, elas.signals
     tm["response"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     i0 = plan["i_spectrum"]
     while t[i0] < pulse:  # first sample at or after the end of the pulse
         i0 += 1
-    post = Signals.from_rows(t[i0:], elas.y[:, i0:], sset)
+    post = velocity_el.samples(i0)
     r_end = modal_response(basis, load, [t[i0]], v0=v0, model=model, derivatives=(0, 1))
     line = line_spectrum(basis, r_end, sset, quantity="velocity")
     with warnings.catch_warnings(record=True) as caught:

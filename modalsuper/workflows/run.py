@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import tolerances as tol
+from ..conventions import QUANTITY_CODES
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
 from ..response.truncation import absolute_impulse, effective_force, truncation_report
 
@@ -142,7 +143,7 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     from ..fem.constraints import RigidInsert
     from ..fem.model import FEModel, Material
     from ..response.modal import modal_response, observe
-    from ..sensors import Sensor, SensorSet, Signals
+    from ..sensors import Sensor, SensorSet
 
     say = progress or (lambda m: None)
     timings = {}
@@ -203,17 +204,14 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
         if "times" in scene.time:
             t = np.asarray(scene.time["times"])
             r = modal_response(basis, load, t, v0=v0, model=model, modes=modes_used,
-                               derivatives=({"displacement": 0, "velocity": 1,
-                                             "acceleration": 2}[quantity],))
-            y = r.project(sset.C, quantity)
-            info = r.info
+                               derivatives=(QUANTITY_CODES[quantity],))
+            signals[quantity], info = r.signals(sset, quantity), r.info
         else:
             fs, t_end = scene.time["fs"], scene.time["t_end"]
             n_t = int(np.floor(t_end * fs + 1e-9)) + 1
-            obs = observe(basis, load, sset.C, 0.0, 1.0 / fs, n_t, quantity, v0=v0, model=model,
+            obs = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, quantity, v0=v0, model=model,
                           modes=modes_used, projection="numba")
-            t, y, info = obs.t, obs.y, obs.info
-        signals[quantity] = Signals.from_rows(t, y, sset)
+            signals[quantity], info = obs.signals, obs.info
     timings["response"] = time.perf_counter() - t0
 
     truncation = truncation_report(model, basis, load, keep,
