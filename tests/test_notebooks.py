@@ -16,6 +16,7 @@ NOTEBOOKS = [
     pytest.param("02_horse_hits_the_wall.ipynb", marks=pytest.mark.gmsh),
     "03_conservation_laws.ipynb",
     "04_sampling_leakage_aliasing.ipynb",
+    "05_the_wall_as_a_contact.ipynb",
 ]
 
 
