@@ -56,8 +56,16 @@ def _user_cache_dir() -> Path:
 def content_hash(*parts) -> str:
     """SHA-256 (hex, 32 characters) of arrays, numbers, strings and JSON-able values.
 
-    Arrays contribute their dtype, shape and bytes (C order), so the same
-    values always give the same key and any change of a value changes it.
+    Arrays contribute their dtype, shape and bytes (C order), also inside
+    lists and dicts (there through the SHA-256 of their bytes, never their
+    ``repr``, which numpy abbreviates above 1000 elements), so the same values
+    always give the same key and any change of a value changes it.
+
+    >>> import numpy as np
+    >>> a = np.zeros(5000)
+    >>> b = a.copy(); b[2500] = 1.0
+    >>> content_hash([a]) != content_hash([b]), content_hash(a) != content_hash(b)
+    (True, True)
     """
     h = hashlib.sha256()
     for part in parts:
@@ -66,9 +74,20 @@ def content_hash(*parts) -> str:
             h.update(f"nd:{a.dtype.str}:{a.shape}".encode())
             h.update(a.tobytes())
         else:
-            h.update(json.dumps(part, sort_keys=True, default=repr).encode())
+            h.update(json.dumps(part, sort_keys=True, default=_json_part).encode())
         h.update(b"\x00")
     return h.hexdigest()[:32]
+
+
+def _json_part(x):
+    """JSON stand-in of a value json cannot encode: an array by its dtype, shape and digest."""
+    if isinstance(x, np.ndarray):
+        a = np.ascontiguousarray(x)
+        return {"nd": a.dtype.str, "shape": list(a.shape),
+                "sha256": hashlib.sha256(a.tobytes()).hexdigest()}
+    if isinstance(x, np.generic):
+        return x.item()
+    return repr(x)
 
 
 class atomic_path:
