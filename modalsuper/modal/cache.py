@@ -9,10 +9,13 @@ File layout (``<cache>/bases/<key>.h5``)::
     attrs: format_version, key, rigid_labels (JSON), info (JSON), checksum
 
 The key hashes everything that determines the basis: points, cells,
-materials per region, the constraint, ``n_modes`` or ``f_max``, the solver
-tolerance and shift, and `FORMAT_VERSION`. The checksum hashes the stored
-arrays, so a file that was truncated, corrupted or written for another key is
-detected: it is reported with a warning and the basis is recomputed.
+materials per region (and the material of every cell), the constraint (its
+region's cells, free motions and reference point), the assembler,
+``n_modes`` or ``f_max``, the solver tolerance and shift, and
+`FORMAT_VERSION`. The checksum hashes the stored arrays and every other
+attribute (format version, key, rigid labels, info), so a file that was
+truncated, corrupted, edited or written for another key is detected: it is
+reported with a warning and the basis is recomputed.
 """
 
 from __future__ import annotations
@@ -31,8 +34,9 @@ __all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "model_fingerpr
 
 log = logging.getLogger(__name__)
 
-#: Bump when the stored layout or the meaning of a stored value changes.
-FORMAT_VERSION = 1
+#: Bump when the stored layout or the meaning of a stored value changes
+#: (2: the checksum covers the attributes, the key the insert's cells).
+FORMAT_VERSION = 2
 
 
 class CacheWarning(UserWarning):
@@ -56,13 +60,18 @@ def model_fingerprint(model):
     mats = {name: [m.E, m.nu, m.rho] for name, m in model.materials.items()}
     c = model.constraint
     cons = None if c is None else {"region": c.region, "free": list(c.free),
+                                   "cells": np.asarray(c.cells(model.body)),
                                    "reference": None if c.reference is None
                                    else np.asarray(c.reference, dtype=float).tolist()}
     return [mats, np.asarray(model.material_index), cons, model.assembler]
 
 
-def _checksum(arrays) -> str:
-    return content_hash(*arrays)
+_ATTRS = ("format_version", "key", "rigid_labels", "info")
+
+
+def _checksum(arrays, attrs) -> str:
+    """Hash of the stored arrays and the attributes `_ATTRS` (as stored)."""
+    return content_hash(*arrays, *(str(attrs[name]) for name in _ATTRS))
 
 
 def save_basis(basis: ModalBasis, path, key: str) -> None:
@@ -78,7 +87,7 @@ def save_basis(basis: ModalBasis, path, key: str) -> None:
             f.attrs["key"] = key
             f.attrs["rigid_labels"] = json.dumps(list(basis.rigid_labels))
             f.attrs["info"] = json.dumps(basis.info, default=repr)
-            f.attrs["checksum"] = _checksum(arrays)
+            f.attrs["checksum"] = _checksum(arrays, f.attrs)
 
 
 def load_basis(path, key: str) -> ModalBasis:
@@ -91,8 +100,8 @@ def load_basis(path, key: str) -> ModalBasis:
         if f.attrs["key"] != key:
             raise ValueError(f"the file holds the basis for key {f.attrs['key']}, not {key}")
         arrays = [np.asarray(f[name]) for name in ("omega", "phi", "phi0", "mode_numbers")]
-        if _checksum(arrays) != f.attrs["checksum"]:
-            raise ValueError("checksum mismatch: the stored arrays are corrupted")
+        if _checksum(arrays, f.attrs) != f.attrs["checksum"]:
+            raise ValueError("checksum mismatch: the stored arrays or attributes are corrupted")
         labels = tuple(json.loads(f.attrs["rigid_labels"]))
         info = json.loads(f.attrs["info"])
     info["cache"] = str(path)
