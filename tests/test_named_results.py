@@ -57,3 +57,32 @@ def test_samples_slices_time_last(setup):
     np.testing.assert_array_equal(part.t, sig.t[10:20])
     np.testing.assert_array_equal(part.values, sig.values[:, :, 10:20])
     assert part.names == sig.names and sig.samples(25).n_t == 5
+
+
+def test_identify_returns_named_results_readable_by_key():
+    """`identify` gives an Identification of SensorIdentification (attribute and key access)."""
+    import modalsuper as ms
+    from modalsuper.spectra import Identification, SensorIdentification
+
+    body = box_mesh(1.0, 0.1, 0.1, n=(8, 1, 1), order=2)
+    model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))
+    basis = ModalBasis.compute(model, n_modes=6)
+    load = Load.build(body, PointForce((1.0, 0.05, 0.05)), (-1, 0.3, 0.2),
+                      HalfSine(0.0, 1e-3, impulse=1.0))
+    sset = SensorSet.from_body(body, [Sensor("tip", point=(1.0, 0.05, 0.05),
+                                             quantity="velocity")])
+    fs = 4.0 * basis.freq.max()
+    sig = ms.spectra.elastic_signals(basis, load, sset, 0.01, 1 / fs, 4096)
+    r_end = modal_response(basis, load, [0.01], derivatives=(0, 1))
+    line = ms.line_spectrum(basis, r_end, sset, quantity="velocity")
+    ident = ms.identify(sig, basis, line)
+    assert isinstance(ident, Identification) and list(ident) == ["tip"]
+    r = ident["tip"]
+    assert isinstance(r, SensorIdentification)
+    assert r["recall"] is r.recall and r.keys()[0] == "peaks_hz"
+    assert set(r.to_dict()) == set(r.keys())
+    assert ident.to_dict()["tip"]["matched_modes"] == r.matched_modes
+    with pytest.raises(KeyError, match="no sensor 'nose'; sensors: \\['tip'\\]"):
+        ident["nose"]
+    with pytest.raises(KeyError, match="no field 'recal'"):
+        r["recal"]

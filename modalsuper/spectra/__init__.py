@@ -32,7 +32,7 @@ positions) but does not improve this: separating two modes ``df`` Hz apart
 needs a record ``T >= k / df``.
 """
 
-from .identification import identify
+from .identification import Identification, SensorIdentification, identify
 from .lines import (DEFAULT_ALIAS_RTOL, AliasedMode, AliasWarning, LineSpectrum, alias_frequency,
                     check_aliasing, line_spectrum)
 from .peaks import (DEFAULT_PROMINENCE, PeakMatch, Peaks, PrecisionRecall, cluster_note,
@@ -43,6 +43,6 @@ __all__ = [
     "AliasWarning", "WindowInfo", "window_info", "amplitude_spectrum", "alias_frequency",
     "elastic_signals", "Peaks", "find_peaks_spectrum", "PeakMatch", "match_peaks",
     "LineSpectrum", "line_spectrum", "PrecisionRecall", "precision_recall", "AliasedMode",
-    "check_aliasing", "identify", "DEFAULT_PROMINENCE", "DEFAULT_ALIAS_RTOL",
+    "check_aliasing", "identify", "Identification", "SensorIdentification", "DEFAULT_PROMINENCE", "DEFAULT_ALIAS_RTOL",
     "mode_clusters", "cluster_note",
 ]

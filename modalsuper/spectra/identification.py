@@ -10,6 +10,9 @@ record cannot resolve.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+
 import numpy as np
 
 from .lines import DEFAULT_ALIAS_RTOL, alias_frequency, check_aliasing
@@ -17,7 +20,94 @@ from .peaks import (DEFAULT_PROMINENCE, cluster_note, find_peaks_spectrum, match
                     mode_clusters, precision_recall)
 from .signal import amplitude_spectrum, window_info
 
-__all__ = ["identify"]
+__all__ = ["identify", "SensorIdentification", "Identification"]
+
+
+@dataclass(frozen=True, eq=False)
+class SensorIdentification:
+    """What one sensor's spectrum shows: peaks, the modes they are, what is missing.
+
+    Fields are also readable by key (``r["recall"]``), as a mapping.
+
+    Attributes
+    ----------
+    peaks_hz : ndarray
+        Detected peak frequencies, Hz.
+    peak_amplitude : ndarray
+        Their amplitudes, in the units of the signals.
+    matched_modes : list of int or None
+        The mode each peak is (None: no mode within the resolution).
+    candidates : tuple of tuple of int
+        Mode numbers within the resolution of each peak.
+    predicted_modes : list of int
+        Modes the line spectrum predicts above the threshold.
+    predicted_hz : ndarray
+        Where they show (folded when above Nyquist), Hz.
+    missed_modes : list of int
+        Predicted but not found.
+    precision, recall : float
+        Share of peaks explained by a predicted line, share of predicted
+        lines found (NaN when undefined).
+    resolution_hz : float
+        The window's -6 dB main-lobe width, Hz.
+    notes : list of str
+        Unresolvable clusters (with the record length they need), aliased
+        matches, unexplained peaks.
+    """
+
+    peaks_hz: np.ndarray
+    peak_amplitude: np.ndarray
+    matched_modes: list
+    candidates: tuple
+    predicted_modes: list
+    predicted_hz: np.ndarray
+    missed_modes: list
+    precision: float
+    recall: float
+    resolution_hz: float
+    notes: list
+
+    def __getitem__(self, key):
+        if key not in self.keys():
+            raise KeyError(f"no field {key!r}; fields: {self.keys()}")
+        return getattr(self, key)
+
+    def keys(self) -> list:
+        """The field names."""
+        return [f.name for f in fields(self)]
+
+    def to_dict(self) -> dict:
+        """The fields as a plain dict (arrays kept as arrays)."""
+        return asdict(self)
+
+
+class Identification(Mapping):
+    """Sensor name -> `SensorIdentification`, in the order of the signals.
+
+    A read-only mapping; `to_dict` gives plain nested dicts.
+    """
+
+    def __init__(self, per_sensor):
+        self._d = dict(per_sensor)
+
+    def __getitem__(self, name) -> SensorIdentification:
+        try:
+            return self._d[name]
+        except KeyError:
+            raise KeyError(f"no sensor {name!r}; sensors: {list(self._d)}") from None
+
+    def __iter__(self):
+        return iter(self._d)
+
+    def __len__(self) -> int:
+        return len(self._d)
+
+    def to_dict(self) -> dict:
+        """``{name: SensorIdentification.to_dict()}``."""
+        return {k: v.to_dict() for k, v in self._d.items()}
+
+    def __repr__(self) -> str:
+        return f"Identification({list(self._d)})"
 
 
 # -- identification -------------------------------------------------------------------------
@@ -30,7 +120,7 @@ def _fs_of(t):
 
 def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constant",
              prominence=DEFAULT_PROMINENCE, rel_threshold=None, f_min=None, f_max=None,
-             refine=True, alias_threshold=DEFAULT_ALIAS_RTOL) -> dict:
+             refine=True, alias_threshold=DEFAULT_ALIAS_RTOL) -> "Identification":
     """Detect each sensor's spectral peaks, match them to modes, compare with the lines.
 
     Per sensor the spectrum is ``sqrt(sum_c A_c(f)^2)`` over its three
@@ -68,15 +158,12 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
 
     Returns
     -------
-    dict
-        Sensor name -> dict with ``peaks_hz`` (ndarray), ``peak_amplitude``
-        (ndarray, units of the signals), ``matched_modes`` (list: mode number
-        or None per peak), ``candidates`` (tuple of mode numbers within the
-        resolution per peak), ``predicted_modes`` (list of int),
-        ``predicted_hz`` (where they show), ``missed_modes``, ``precision``,
-        ``recall`` (floats, NaN when undefined), ``resolution_hz`` and
-        ``notes`` (list of str: unresolvable clusters with the record length
-        they need, aliased matches, unexplained peaks).
+    Identification
+        Sensor name -> `SensorIdentification` (``peaks_hz``,
+        ``peak_amplitude``, ``matched_modes``, ``candidates``,
+        ``predicted_modes``, ``predicted_hz``, ``missed_modes``,
+        ``precision``, ``recall``, ``resolution_hz``, ``notes``; readable as
+        attributes or by key).
     """
     if line.sensors is not None and tuple(line.sensors) != tuple(signals.names):
         raise ValueError(f"line is for sensors {list(line.sensors)}, signals for "
@@ -129,7 +216,7 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
         if unexplained.size:
             notes.append("peaks not explained by a predicted line: "
                          + ", ".join(f"{v:.4g}" for v in unexplained) + " Hz")
-        out[name] = dict(
+        out[name] = SensorIdentification(
             peaks_hz=pk.freq, peak_amplitude=pk.amplitude,
             matched_modes=[int(v) if v > 0 else None for v in match.modes],
             candidates=match.candidates,
@@ -137,4 +224,4 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
             predicted_hz=f_show[pred],
             missed_modes=[int(v) for v in numbers[pred][~pr.found]],
             precision=pr.precision, recall=pr.recall, resolution_hz=res, notes=notes)
-    return out
+    return Identification(out)
