@@ -57,7 +57,7 @@ def run(args) -> int:
     if not args.quiet:
         for v in VARIANTS:
             s = summary["variants"][v]
-            _print_table(v, s, runs[v]["table"])
+            _print_table(v, s, runs[v].table)
         for v in VARIANTS:
             s = summary["variants"][v]
             r, c = s["record"], s["conservation"]

@@ -144,7 +144,7 @@ import numpy as np
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
-           "write_demo", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
+           "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
 
 log = logging.getLogger(__name__)
 
@@ -271,7 +271,55 @@ def _mesh_info(body):
                 order=int(body.order), n_dofs=int(3 * body.points.shape[0]))
 
 
-def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> dict:
+@dataclass(frozen=True, eq=False)
+class VariantRun:
+    """One variant of the demo: its summary and the objects behind it.
+
+    Attributes
+    ----------
+    summary : dict
+        The JSON-ready entry ``variants.<variant>`` of summary.json (module
+        docstring); `to_dict` returns it.
+    body, model, basis
+        `Body`, `FEModel`, `ModalBasis`.
+    table : list of dict
+        The frequency table (`ModalBasis.table`).
+    t : ndarray, shape (n_t,)
+        Sample times, s.
+    velocity, velocity_elastic : Signals
+        The six sensors, full record, with and without the rigid part, m/s.
+    spec_freq : ndarray, shape (n_f,)
+        Hz.
+    spectrum : ndarray, shape (n_sensors, n_f)
+        ``sqrt(sum_c A_c^2)`` of the elastic part after the contact, m/s.
+    balance : Balance
+    i_spectrum : int
+        First sample of the spectra.
+    contact : ContactResult or None
+        The collision (None with the prescribed pulse).
+    """
+
+    summary: dict
+    body: object
+    model: object
+    basis: object
+    table: list
+    t: np.ndarray
+    velocity: object
+    velocity_elastic: object
+    spec_freq: np.ndarray
+    spectrum: np.ndarray
+    balance: object
+    i_spectrum: int
+    contact: object = None
+
+    def to_dict(self) -> dict:
+        """The JSON-ready summary of the variant."""
+        return self.summary
+
+
+def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
+                progress=None) -> VariantRun:
     """One variant of the experiment: body, modes, impact, signals, spectra, balance.
 
     Parameters
@@ -286,12 +334,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
 
     Returns
     -------
-    dict
-        ``summary`` (the JSON-ready entry of ``variants.<variant>``), and the
-        objects behind it: ``body``, ``model``, ``basis``, ``table`` (the
-        frequency table, `ModalBasis.table`), ``t``, ``velocity`` and
-        ``velocity_elastic`` (`Signals`, full record), ``spec_freq`` (Hz)
-        and ``spectrum`` (n_sensors, n_f) m/s, ``balance`` (`Balance`).
+    VariantRun
     """
     from ..modal.cache import get_basis
     from ..conservation import balance
@@ -424,10 +467,10 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None, progress
     )
     say(f"[{variant}] fs {fs:g} Hz, T {t[-1]:.4g} s ({n_t} samples); conservation: "
         f"energy drift {bal.energy_drift:.2e}, momentum error {bal.momentum_error:.2e}")
-    return dict(summary=jsonable(summary), body=body, model=model, basis=basis,
-                table=basis.table(model), t=t, velocity=velocity, velocity_elastic=velocity_el,
-                spec_freq=freq_s, spectrum=spectrum, balance=bal, i_spectrum=i0,
-                contact=contact)
+    return VariantRun(summary=jsonable(summary), body=body, model=model, basis=basis,
+                      table=basis.table(model), t=t, velocity=velocity,
+                      velocity_elastic=velocity_el, spec_freq=freq_s, spectrum=spectrum,
+                      balance=bal, i_spectrum=i0, contact=contact)
 
 
 def _impact(config, contact, load, pulse, r_end, model):
@@ -456,16 +499,16 @@ def _write_h5(runs, path):
     def fill(f):
         for v, r in runs.items():
             g = f.create_group(v)
-            g.create_dataset("time", data=r["t"])
-            write_signals(g, r["velocity"], "velocity")
-            write_signals(g, r["velocity_elastic"], "velocity_elastic")
-            g.create_dataset("spectrum/freq", data=r["spec_freq"])
-            for i, name in enumerate(r["velocity"].names):
-                g.create_dataset(f"spectrum/{name}", data=r["spectrum"][i])
-            g.create_dataset("freq_hz", data=r["basis"].freq)
-            if r.get("contact") is not None:
-                write_contact(g, r["contact"])
-            s = r["summary"]
+            g.create_dataset("time", data=r.t)
+            write_signals(g, r.velocity, "velocity")
+            write_signals(g, r.velocity_elastic, "velocity_elastic")
+            g.create_dataset("spectrum/freq", data=r.spec_freq)
+            for i, name in enumerate(r.velocity.names):
+                g.create_dataset(f"spectrum/{name}", data=r.spectrum[i])
+            g.create_dataset("freq_hz", data=r.basis.freq)
+            if r.contact is not None:
+                write_contact(g, r.contact)
+            s = r.summary
             g.attrs["n_rigid"] = s["n_rigid"]
             g.attrs["fs"] = s["record"]["fs"]
             g.attrs["t_spectrum_start"] = s["record"]["t_spectrum_start"]
@@ -484,28 +527,28 @@ def _figures(runs, fig_dir):
     try:
         fig_dir.mkdir(parents=True, exist_ok=True)
         for v, r in runs.items():
-            s = r["summary"]
+            s = r.summary
             name = f"{v}_frequencies.png"
-            plot.save_figure(plot.plot_frequency_table(r["basis"].freq, n=100), fig_dir / name)
+            plot.save_figure(plot.plot_frequency_table(r.basis.freq, n=100), fig_dir / name)
             files.append(name)
-            for i, sn in enumerate(r["velocity"].names):
+            for i, sn in enumerate(r.velocity.names):
                 name = f"{v}_{sn}_signal.png"
-                plot.save_figure(plot.plot_signals(r["velocity"], sn), fig_dir / name)
+                plot.save_figure(plot.plot_signals(r.velocity, sn), fig_dir / name)
                 files.append(name)
                 se = s["sensors"][sn]
                 name = f"{v}_{sn}_spectrum.png"
                 plot.save_figure(plot.plot_spectrum(
-                    r["spec_freq"], r["spectrum"][i], peaks_hz=se["peaks_hz"],
+                    r.spec_freq, r.spectrum[i], peaks_hz=se["peaks_hz"],
                     matched_modes=se["matched_modes"], f_max=s["record"]["nyquist_hz"],
                     title=f"{v}: {sn}"), fig_dir / name)
                 files.append(name)
-            b = r["balance"]
+            b = r.balance
             name = f"{v}_conservation.png"
             plot.save_figure(plot.plot_conservation(b.t, b.energy, b.momentum[:3],
                                                     b.momentum[3:], pulse=(b.t_start, b.t_end)),
                              fig_dir / name)
             files.append(name)
-            c = r.get("contact")
+            c = r.contact
             if c is not None:
                 name = f"{v}_contact.png"
                 eh = c.energy_history
@@ -545,15 +588,15 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     t0 = time.perf_counter()
     for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):
         ts = time.perf_counter()
-        write_modes_vtu(runs[v]["body"], runs[v]["basis"], out / fname)
-        tv = runs[v]["summary"]["timings_s"]
+        write_modes_vtu(runs[v].body, runs[v].basis, out / fname)
+        tv = runs[v].summary["timings_s"]
         tv["export"] = time.perf_counter() - ts
         tv["total"] = tv["total"] + tv["export"]
     _write_h5(runs, out / "results.h5")
     fig_files, fig_note = _figures(runs, out / "figures") if figures else ([], "disabled")
     c = runs["constrained"]
     summary = dict(
-        mesh=c["summary"]["mesh"],
+        mesh=c.summary["mesh"],
         material=dict(E=config.E, nu=config.nu, rho=config.rho),
         settings=dict(h=config.h, order=config.order, n_modes=config.n_modes,
                       quick=config.quick, speed=config.speed, restitution=config.restitution,
@@ -561,13 +604,13 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
                       n_resolve=config.n_resolve, t_min=T_MIN, t_max=config.t_max,
                       wall=config.wall,
                       window=config.window),
-        variants={v: runs[v]["summary"] for v in VARIANTS},
+        variants={v: runs[v].summary for v in VARIANTS},
         figures=fig_files, figures_note=fig_note,
         timings_s={},
     )
-    tables = {v: runs[v]["table"] for v in VARIANTS}
+    tables = {v: runs[v].table for v in VARIANTS}
     summary["timings_s"]["write"] = time.perf_counter() - t0
-    summary["timings_s"]["total"] = (sum(runs[v]["summary"]["timings_s"]["total"]
+    summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
                                          for v in VARIANTS) + summary["timings_s"]["write"])
     summary = jsonable(summary)
     write_report(summary, tables, out)
