@@ -443,9 +443,10 @@ def test_outputs_progress_and_saved_fields(p2):
     model, load, ss = p2["model"], p2["load"], p2["sensors"]
     calls = []
     r = D.integrate(model, load, 1e-4, 50, C=ss, quantity="displacement", output_every=7,
-                    save_steps=[0, 14, -1], progress=lambda k, n: calls.append((k, n)),
-                    progress_every=10)
-    assert calls == [(10, 50), (20, 50), (30, 50), (40, 50), (50, 50)]
+                    save_steps=[0, 14, -1], progress=calls.append, progress_every=10)
+    assert [c.split("step ")[1].split(" ")[0] for c in calls] == [
+        "10/50", "20/50", "30/50", "40/50", "50/50"]
+    assert calls[-1].endswith("done") and not calls[-2].endswith("done")
     np.testing.assert_array_equal(r.t, 1e-4 * np.arange(0, 51, 7))
     assert r.y.shape == (9, 8) and r.n_t == 8
     np.testing.assert_array_equal(r.steps, [0, 14, 50])
@@ -534,7 +535,7 @@ def test_terminal_progress_draws_only_on_a_terminal():
     tty, pipe = Tty(), io.StringIO()
     for stream in (tty, pipe):
         show = terminal_progress(stream)
-        show(5, 10)
-        show(10, 10)
+        show("direct integration: step 5/10 ( 50.0 %)")
+        show("direct integration: step 10/10 (100.0 %), done")
     assert "step 10/10" in tty.getvalue() and tty.getvalue().endswith("\n")
     assert pipe.getvalue() == ""

@@ -425,25 +425,25 @@ def _save_indices(save_steps, n_steps):
 
 # -- the integrator ---------------------------------------------------------------------
 def terminal_progress(stream=None):
-    """A ``progress(step, n_steps)`` that draws a one-line counter on a terminal.
+    """A ``progress(message)`` that redraws one line on a terminal (the package's one
+    progress signature: a callable taking a message string).
 
     Silent when `stream` (default ``sys.stderr``) is not a terminal, so that
-    logs and non-interactive runs stay clean.
+    logs and non-interactive runs stay clean. A message ending in ``"done"``
+    ends the line.
     """
     import sys
     import time
 
     stream = sys.stderr if stream is None else stream
     if not stream.isatty():
-        return lambda step, n_steps: None
+        return lambda message: None
     t0 = time.perf_counter()
 
-    def show(step, n_steps):
-        end = "\n" if step == n_steps else ""
-        stream.write(f"\r  direct integration: step {step}/{n_steps} "
-                     f"({100 * step / n_steps:5.1f} %, {time.perf_counter() - t0:6.1f} s){end}")
+    def show(message):
+        end = "\n" if str(message).endswith("done") else ""
+        stream.write(f"\r  {message} ({time.perf_counter() - t0:6.1f} s){end}")
         stream.flush()
-
     return show
 
 
@@ -500,9 +500,11 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
     backend : str, optional
         `factorize_spd` backend.
     progress : callable or True, optional
-        ``progress(step, n_steps)`` every `progress_every` steps; True draws
-        a counter on a terminal (`terminal_progress`; silent otherwise) (default
-        about 1 % of the run) and after the last step.
+        ``progress(message)`` every `progress_every` steps (default about
+        1 % of the run) and after the last step, with the message
+        ``"direct integration: step k/n_steps (p %)"`` (``"... done"`` at the
+        end); True draws it on a terminal (`terminal_progress`; silent
+        otherwise).
     progress_every : int, optional
 
     Returns
@@ -551,7 +553,7 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
     if progress is True:
         progress = terminal_progress()
     if progress is not None and not callable(progress):
-        raise TypeError(f"progress must be callable(step, n_steps) or True, got {progress!r}")
+        raise TypeError(f"progress must be callable(message) or True, got {progress!r}")
     if progress_every is None:
         progress_every = max(1, n_steps // 100)
     progress_every = _positive_int("progress_every", progress_every)
@@ -646,7 +648,8 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
         v = vt + g1 * a
         record(k, u, v, a)
         if progress is not None and (k % progress_every == 0 or k == n_steps):
-            progress(k, n_steps)
+            progress(f"direct integration: step {k}/{n_steps} ({100 * k / n_steps:5.1f} %)"
+                     + (", done" if k == n_steps else ""))
     info["step_s"] = time.perf_counter() - t1
 
     if T is not None:
