@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 
 from modalsuper import spectra as S
 from modalsuper.fem.model import FEModel, Material
@@ -153,7 +154,7 @@ def test_alias_warning_names_the_folded_frequency():
     basis = type("B", (), {"mode_numbers": np.array([1, 2, 3])})()
     with pytest.warns(S.AliasWarning):
         r = S.identify(sigs, basis, line)["a"]
-    assert r["matched_modes"] == [1, 2] and r["peaks_hz"] == pytest.approx([30, 70], abs=0.05)
+    assert r["matched_modes"] == [1, 2] and r["peaks_hz"] == pytest.approx([30, 70], abs=1e-3)
     assert r["precision"] == 1.0 and r["recall"] == 1.0
     assert any("mode 2 (130 Hz) aliased" in s for s in r["notes"])
     with warnings.catch_warnings():
@@ -202,7 +203,155 @@ def test_precision_recall_counts_unresolvable_groups_once():
     assert pr.precision == pytest.approx(2 / 3) and pr.recall == pytest.approx(2 / 3)
     assert pr.explained.tolist() == [True, True, False]
     assert pr.found.tolist() == [True, True, True, False]
-    assert np.isnan(S.precision_recall([], [1.0], 0.5).precision)
+
+
+@pytest.mark.parametrize("detected, predicted, precision, recall, explained, found", [
+    # two peaks on one line, one stray: 2 of 3 peaks explained, 1 of 4 lines found
+    ([10.0, 10.1, 55.0], [10.05, 20.0, 30.0, 40.0], 2 / 3, 1 / 4, [1, 1, 0], [1, 0, 0, 0]),
+    # every line found, most peaks unexplained
+    ([10.0, 20.0, 30.0, 40.0], [20.0], 1 / 4, 1.0, [0, 1, 0, 0], [1]),
+    # every peak explained, most lines missed
+    ([20.0], [10.0, 20.0, 30.0], 1.0, 1 / 3, [1], [0, 1, 0]),
+    # a group of two lines closer than the resolution is one line, found once
+    ([10.0, 99.0], [10.0, 10.4, 30.0], 1 / 2, 1 / 2, [1, 0], [1, 1, 0]),
+    # the tolerance is inclusive: 0.5 Hz off with a 0.5 Hz resolution still matches
+    ([10.5, 31.0], [10.0, 30.0], 1 / 2, 1 / 2, [1, 0], [1, 0]),
+])
+def test_precision_and_recall_differ(detected, predicted, precision, recall, explained, found):
+    pr = S.precision_recall(detected, predicted, 0.5)
+    assert pr.precision == pytest.approx(precision, rel=1e-15)
+    assert pr.recall == pytest.approx(recall, rel=1e-15)
+    assert pr.explained.tolist() == [bool(v) for v in explained]
+    assert pr.found.tolist() == [bool(v) for v in found]
+
+
+def test_precision_recall_with_nothing_to_divide_by():
+    none_found = S.precision_recall([], [1.0, 5.0], 0.5)  # lines predicted, no peak
+    assert np.isnan(none_found.precision) and none_found.recall == 0.0
+    nothing_predicted = S.precision_recall([1.0, 5.0], [], 0.5)  # peaks, no line
+    assert nothing_predicted.precision == 0.0 and np.isnan(nothing_predicted.recall)
+    both = S.precision_recall([], [], 0.5)
+    assert np.isnan(both.precision) and np.isnan(both.recall)
+
+
+# -- a free spring-mass chain: the discrete bar with its line spectrum in closed form -------------
+# n equal masses m joined by n - 1 springs s, free at both ends: omega_k = 2 sqrt(s / m)
+# sin(k pi / (2 n)), phi_k(j) = sqrt(2 / (m n)) cos(k pi (j - 1/2) / n), k = 1 .. n - 1,
+# j = 1 .. n. An impulse J on mass 1 at t = 0 gives qd_k(0) = J phi_k(1): mass j moves at
+# v_j(t) = sum_k J phi_k(1) phi_k(j) cos(omega_k t) (elastic part), so its velocity line of
+# mode k is |J phi_k(1) phi_k(j)|. With n = 9: the centre mass (j = 5) is a node of every odd
+# mode; mass 2 is a node of mode 3 (cos(3 pi 1.5 / 9) = 0); at mass 1 the line of mode 8 is
+# cos^2(8 pi / 18) / cos^2(pi / 18) = 3 % of the largest, below the 5 % prominence.
+CHAIN_N, CHAIN_M = 9, 1.0
+CHAIN_S = (np.pi * 10.0 / np.sin(np.pi / 18)) ** 2 * CHAIN_M  # f_1 = 10 Hz
+CHAIN_SENSORS = {"end": 1, "second": 2, "centre": 5}          # sensor -> mass (from 1)
+CHAIN_MATCHED = {"end": [1, 2, 3, 4, 5, 6, 7], "second": [1, 2, 4, 5, 6, 7, 8],
+                 "centre": [2, 4, 6, 8]}
+CHAIN_FS, CHAIN_N_T, CHAIN_T0 = 200.0, 800, 0.37  # 4 s from t0: bins of 0.25 Hz
+
+
+@pytest.fixture(scope="module")
+def chain():
+    n, m, s = CHAIN_N, CHAIN_M, CHAIN_S
+    k = np.arange(1, n)
+    j = np.arange(1, n + 1)
+    omega = 2.0 * np.sqrt(s / m) * np.sin(k * np.pi / (2 * n))
+    phi = np.sqrt(2.0 / (m * n)) * np.cos(np.outer(j - 0.5, k) * np.pi / n)
+    phi0 = np.full((n, 1), 1.0 / np.sqrt(m * n))
+    # the closed form is the chain's: K phi = omega^2 M phi, phi^T M phi = I, against eigh
+    K = np.zeros((n, n))
+    for i in range(n - 1):
+        K[i:i + 2, i:i + 2] += s * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    w2 = sla.eigh(K, m * np.eye(n), eigvals_only=True)
+    assert np.allclose(np.sqrt(w2[1:]), omega, rtol=1e-12, atol=0)
+    assert np.abs(K @ phi - m * phi * omega**2).max() <= 1e-12 * s
+    assert np.abs(m * phi.T @ phi - np.eye(n - 1)).max() <= 1e-14
+    basis = ModalBasis(omega=omega, phi=phi, phi0=phi0, rigid_labels=("x",), mode_numbers=k)
+    J = 0.2  # N s on mass 1
+    qd = J * np.concatenate([phi0[0], phi[0]])
+    names = tuple(CHAIN_SENSORS)
+    C = np.zeros((3 * len(names), n))  # x rows on the masses; y, z rows stay zero
+    for i, name in enumerate(names):
+        C[3 * i, CHAIN_SENSORS[name] - 1] = 1.0
+    dt = 1.0 / CHAIN_FS
+    obs = observe(basis, None, C, CHAIN_T0, dt, CHAIN_N_T, "velocity", q_init=np.zeros(n),
+                  qd_init=qd, rigid=False)
+    # the closed-form line, by hand, and the one line_spectrum computes from (q, qd) at t = 0
+    hand = np.abs(C @ phi) * (J * np.abs(phi[0]))
+    line = S.line_spectrum(basis, (np.zeros(n - 1), qd[1:]), C)
+    assert np.abs(line.amplitude - hand).max() <= 1e-15 * hand.max()
+    line = S.LineSpectrum(basis.freq, hand, k, "velocity", sensors=names)
+    return dict(basis=basis, C=C, qd=qd, J=J, obs=obs, line=line, names=names, phi=phi,
+                omega=omega, dt=dt)
+
+
+def _chain_signals(ch, y):
+    return Signals(ch["obs"].t, y.reshape(len(ch["names"]), 3, -1), ch["names"],
+                   np.zeros((len(ch["names"]), 3)), "velocity")
+
+
+def test_chain_samples_are_the_closed_form_at_t0_plus_j_dt(chain):
+    obs, dt = chain["obs"], chain["dt"]
+    t = CHAIN_T0 + dt * np.arange(CHAIN_N_T)
+    np.testing.assert_array_equal(obs.t, t)
+    sig = _chain_signals(chain, obs.y)
+    np.testing.assert_array_equal(sig.t, t)
+    # v_j(t) = sum_k phi_k(j) qd_k cos(omega_k t), written out in numpy at the same times
+    want = (chain["C"] @ chain["phi"]) @ (chain["qd"][1:, None] * np.cos(np.outer(chain["omega"], t)))
+    scale = np.abs(want).max()
+    assert np.abs(obs.y[:, 0] - want[:, 0]).max() <= 1e-13 * scale  # the first sample
+    assert np.abs(obs.y - want).max() <= 1e-12 * scale
+    # by hand, the first sample of the end mass: J sum_k phi_k(1)^2 cos(omega_k t0)
+    v_end = chain["J"] * np.sum(chain["phi"][0] ** 2 * np.cos(chain["omega"] * CHAIN_T0))
+    assert obs.y[0, 0] == pytest.approx(v_end, rel=1e-13)
+
+
+def test_chain_matched_modes_are_exactly_the_nonzero_lines(chain):
+    sig = _chain_signals(chain, chain["obs"].y)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing folds, nothing is unresolved
+        res = S.identify(sig, chain["basis"], chain["line"])
+    f = chain["basis"].freq
+    for name, want in CHAIN_MATCHED.items():
+        r = res[name]
+        assert r["matched_modes"] == want and r["predicted_modes"] == want, name
+        assert r["missed_modes"] == [] and r["notes"] == []
+        assert r["precision"] == 1.0 and r["recall"] == 1.0
+        # refined Hann peaks: within 0.01 Hz of the exact frequencies (bins of 0.25 Hz)
+        assert np.abs(r["peaks_hz"] - f[np.array(want) - 1]).max() <= 0.01, name
+        assert r["resolution_hz"] == pytest.approx(2.0 * CHAIN_FS / CHAIN_N_T, rel=1e-3)
+
+
+def test_chain_stray_tone_lowers_precision_and_a_silent_mode_lowers_recall(chain):
+    y = chain["obs"].y.copy()
+    t = chain["obs"].t
+    # "end": a stray tone at 33 Hz (between modes 3 and 4), as strong as mode 4's line
+    y[0] += chain["line"].amplitude[0, 3] * np.cos(2 * np.pi * 33.0 * t + 0.3)
+    # "second": mode 5 taken out of the signal, still predicted by the line
+    mode5 = chain["C"][3] @ chain["phi"][:, 4] * chain["qd"][5] * np.cos(chain["omega"][4] * t)
+    y[3] -= mode5
+    res = S.identify(_chain_signals(chain, y), chain["basis"], chain["line"])
+    end, second = res["end"], res["second"]
+    assert end["precision"] == pytest.approx(7 / 8) and end["recall"] == 1.0
+    assert end["matched_modes"] == [1, 2, 3, None, 4, 5, 6, 7]
+    assert end["peaks_hz"][3] == pytest.approx(33.0, abs=0.01)
+    assert any(n.startswith("peaks not explained by a predicted line: 33") for n in end["notes"])
+    assert second["precision"] == 1.0 and second["recall"] == pytest.approx(6 / 7)
+    assert second["matched_modes"] == [1, 2, 4, 6, 7, 8] and second["missed_modes"] == [5]
+    assert res["centre"]["precision"] == res["centre"]["recall"] == 1.0
+
+
+def test_chain_sampling_rate_is_read_from_the_time_stamps(chain):
+    """A record labelled with another step shows every line scaled by the ratio of the steps."""
+    obs = chain["obs"]
+    stretched = Signals(CHAIN_T0 + 1.01 * chain["dt"] * np.arange(CHAIN_N_T),
+                        obs.y.reshape(3, 3, -1), chain["names"], np.zeros((3, 3)), "velocity")
+    line = S.LineSpectrum(chain["basis"].freq / 1.01, chain["line"].amplitude,
+                          chain["line"].mode_numbers, "velocity", sensors=chain["names"])
+    r = S.identify(stretched, chain["basis"], line)["centre"]
+    assert r["matched_modes"] == CHAIN_MATCHED["centre"]
+    want = chain["basis"].freq[np.array(CHAIN_MATCHED["centre"]) - 1] / 1.01
+    assert np.abs(r["peaks_hz"] - want).max() <= 0.01
 
 
 def test_validation_messages():
@@ -296,6 +445,17 @@ def test_rigid_false_removes_exactly_the_h0_part(bar):
     assert np.abs(after[0::3]).max() > 0.5 * SPEED
 
 
+def test_elastic_signals_time_stamps_and_first_sample(bar):
+    sig = _signals(bar, "velocity")
+    np.testing.assert_array_equal(sig.t, T_START + (1.0 / FS) * np.arange(sig.n_t))
+    # the first sample is the elastic motion at T_START, from the general (any-time) path
+    r = modal_response(bar["basis"], bar["load"], [T_START, T_START + 1.0 / FS],
+                       v0=bar["v0"], model=bar["model"], derivatives=(1,))
+    want = r.project(bar["sset"]["velocity"], "velocity", rigid=False)
+    got = sig.values.reshape(-1, sig.n_t)[:, :2]
+    assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+
+
 def test_elastic_velocity_has_zero_mean(bar):
     sig = _signals(bar, "velocity")
     y = sig.values.reshape(-1, sig.n_t)
@@ -364,13 +524,24 @@ def test_identify_bar_modes(bar):
         res = S.identify(sig, basis, line)
     torsion = set(basis.mode_numbers[kinds == "torsion"].tolist())
     for name, r in res.items():
-        assert r["recall"] >= 0.8 and r["precision"] >= 0.8, (name, r)
+        # every predicted line is found; the peaks a predicted line does not explain are the
+        # ones the notes list (a peak on a mode below the line threshold: mid, mode 4)
+        assert r["recall"] == 1.0 and r["missed_modes"] == [], (name, r)
+        stray = [n for n in r["notes"] if n.startswith("peaks not explained")]
+        n_stray = 0 if not stray else stray[0].count(",") + 1
+        assert r["precision"] == pytest.approx(1 - n_stray / len(r["peaks_hz"]), rel=1e-12)
+        assert r["precision"] >= 0.9
+        # a peak of one candidate mode lies within 0.025 Hz of it (bins of 0.5 Hz)
+        for p, m, c in zip(r["peaks_hz"], r["matched_modes"], r["candidates"]):
+            if len(c) == 1:
+                assert abs(p - basis.freq[m - 1]) <= 0.025, (name, m, p)
         matched = {m for m in r["matched_modes"] if m is not None}
         assert not matched & torsion and not set(r["predicted_modes"]) & torsion
         assert {1, 13} <= matched  # first bending pair, second axial mode
         # the degenerate first bending pair (0.01 Hz apart) is reported, with the record it needs
         assert any(n.startswith("modes 1, 2 (") and "needed T >=" in n for n in r["notes"])
     assert 8 in {m for m in res["far"]["matched_modes"]}  # first axial mode at the free end
+    assert res["mid"]["precision"] < 1.0 and res["far"]["precision"] == 1.0
     print({k: (round(v["precision"], 3), round(v["recall"], 3), len(v["peaks_hz"]))
            for k, v in res.items()})
 
@@ -385,6 +556,11 @@ def test_longer_record_separates_modes_10_and_11(bar):
         assert (sorted(hits) == [10, 11]) is separated, (T, res["peaks_hz"])
         noted = any(n.startswith("modes 10, 11 (") for n in res["notes"])
         assert noted is not separated
+    # the 6 s record (bins of 1/6 Hz): every peak of one candidate within 0.0125 Hz
+    resolved = [(p, m) for p, m, c in zip(res["peaks_hz"], res["matched_modes"],
+                                          res["candidates"]) if len(c) == 1]
+    assert len(resolved) >= 15
+    assert max(abs(p - basis.freq[m - 1]) for p, m in resolved) <= 0.0125
 
 
 def test_undersampled_bar_warns_with_folded_frequencies(bar):
@@ -399,7 +575,7 @@ def test_undersampled_bar_warns_with_folded_frequencies(bar):
     assert f"mode 19 ({f19:.4g} Hz -> {fs - f19:.4g} Hz" in msg
     far = res["far"]
     i = np.argmin(np.abs(far["peaks_hz"] - (fs - f19)))
-    assert abs(far["peaks_hz"][i] - (fs - f19)) < 0.5 * fs / sig.n_t + 0.02
+    assert abs(far["peaks_hz"][i] - (fs - f19)) <= 0.01  # bins of 0.25 Hz
     assert far["matched_modes"][i] == 19
     assert any("mode 19" in n and "aliased" in n for n in far["notes"])
     assert far["precision"] >= 0.8 and far["recall"] >= 0.8
