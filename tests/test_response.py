@@ -198,6 +198,45 @@ def test_observe_matches_the_general_response(bar):
     assert dense.info["nyquist_hz"] == 0.5 / dt
 
 
+@pytest.mark.parametrize("projection", ["blas", "numba"])
+def test_observe_time_stamps_and_first_sample_by_hand(bar, projection):
+    """Sample j is at exactly t0 + j dt, and its value is the motion at that time.
+
+    No load, the bar drifting at -0.1 m/s along x and one elastic mode set ringing with
+    q_i(0) = a, qd_i(0) = b: at any time every x row shows -0.1 t (a rigid translation is
+    interpolated exactly) plus (C phi_i) (a cos(omega_i t) + b / omega_i sin(omega_i t)).
+    """
+    model, basis = bar
+    t0, dt, n_t = 0.25, 0.01, 40
+    C = sp.random(9, model.n_dofs, density=0.05, random_state=7, format="csr")
+    rows_x = sp.csr_matrix((np.ones(3), (np.arange(3), 3 * np.array([0, 17, 200]))),
+                           shape=(3, model.n_dofs))
+    C = sp.vstack([C, rows_x]).tocsr()
+    n_r = basis.n_rigid
+    q_init, qd_init = np.zeros(n_r + basis.n_modes), np.zeros(n_r + basis.n_modes)
+    v0 = np.zeros(model.n_dofs)
+    v0[0::3] = -0.1
+    # the rigid coordinates of the drift: phi0^T M v0 (phi0 M-orthonormal)
+    qd_init[:n_r] = basis.phi0.T @ (model.M @ v0)
+    i, a, b = 4, 1e-3, 0.2
+    qd_init[n_r + i], q_init[n_r + i] = b, a
+    obs = observe(basis, None, C, t0, dt, n_t, "displacement", q_init=q_init, qd_init=qd_init,
+                  projection=projection)
+    np.testing.assert_array_equal(obs.t, t0 + dt * np.arange(n_t))
+    w = basis.omega[i]
+    t = obs.t
+    want = (np.asarray(C @ (basis.phi0 @ qd_init[:n_r]))[:, None] * t
+            + np.asarray(C @ basis.phi[:, i])[:, None] * (a * np.cos(w * t) + b / w * np.sin(w * t)))
+    scale = np.abs(want).max()
+    assert np.abs(obs.y[:, 0] - want[:, 0]).max() <= 1e-12 * scale  # the first sample
+    assert np.abs(obs.y - want).max() <= 1e-12 * scale
+    # the x rows without the mode: -0.1 m/s x 0.25 s at the first sample
+    x_only = observe(basis, None, rows_x, t0, dt, n_t, "displacement", v0=v0, model=model,
+                     projection=projection)
+    np.testing.assert_allclose(x_only.y[:, 0], -0.025, rtol=1e-12)
+    np.testing.assert_allclose(x_only.y, np.broadcast_to(-0.1 * t, (3, n_t)), rtol=1e-12)
+
+
 def test_initial_conditions_and_residual_report(bar):
     model, basis = bar
     rng = np.random.default_rng(5)

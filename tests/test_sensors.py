@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modalsuper.geometry import box_mesh
-from modalsuper.geometry.locate import OutsideBodyError, interpolation_matrix
+from modalsuper.geometry.locate import OutsideBodyError
 from modalsuper.sensors import (
     PAPER_SENSOR_SITES,
     Sensor,
@@ -73,12 +73,26 @@ def test_sensor_set_positions_matrix_and_metadata(body, sset):
     assert sset.quantities == ("velocity",) * 3 and sset.units == ("m/s",) * 3
     assert sset.C.shape == (9, 3 * body.n_points) and sset.C.format == "csr"
     assert sset.n_sensors == 3 and sset.n_dofs == 3 * body.n_points
-    assert abs(sset.C - interpolation_matrix(body, sset.positions)).max() == 0.0
     # C evaluates a linear field at the sensors
     G = np.array([[1.0, 2.0, -1.0], [0.5, 0.0, 3.0], [-2.0, 1.0, 1.0]])
     u = body.points @ G.T
     np.testing.assert_allclose((sset.C @ u.ravel()).reshape(3, 3), sset.positions @ G.T,
                                rtol=0, atol=1e-14)
+    # and a quadratic one, which the P2 interpolant of straight cells holds exactly (a P1
+    # interpolation, or the wrong edge nodes, would not): each component its own quadratic
+    Q = np.random.default_rng(3).standard_normal((3, 3, 3))
+
+    def field(x):
+        return np.einsum("cij,ki,kj->kc", Q, x, x) + x @ G.T + 1.0
+
+    np.testing.assert_allclose((sset.C @ field(body.points).ravel()).reshape(3, 3),
+                               field(sset.positions), rtol=0, atol=1e-13)
+    # the corner sensor sits on a node: its three rows pick that node's three DOFs
+    node = int(np.flatnonzero(np.all(body.points == 0.0, axis=1))[0])
+    corner = sset.C[6:9].toarray()
+    want = np.zeros_like(corner)
+    want[[0, 1, 2], 3 * node + np.arange(3)] = 1.0
+    np.testing.assert_allclose(corner, want, rtol=0, atol=1e-14)
     with pytest.raises(ValueError, match="read-only"):
         sset.positions[0, 0] = 1.0
     assert sset.index("mid") == 1
@@ -114,6 +128,31 @@ def test_sensor_set_validation(body):
 
 
 # -- Signals -----------------------------------------------------------------------
+def test_observed_signals_are_stamped_t0_plus_j_dt(body, sset):
+    """`observe` on a SensorSet: named signals at exactly t0 + j dt, first sample by hand."""
+    from modalsuper.fem.model import FEModel, Material
+    from modalsuper.modal.basis import ModalBasis
+    from modalsuper.response.modal import observe
+
+    model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))
+    basis = ModalBasis.compute(model, n_modes=3)
+    v0 = np.zeros(model.n_dofs)
+    v0[1::3] = 0.2  # a rigid drift along y, nothing else
+    t0, dt, n_t = 1.5, 1e-3, 25
+    obs = observe(basis, None, sset, t0, dt, n_t, "displacement", v0=v0, model=model)
+    sig = obs.signals
+    np.testing.assert_array_equal(sig.t, t0 + dt * np.arange(n_t))
+    assert sig.names == sset.names and sig.values.shape == (3, 3, n_t)
+    np.testing.assert_array_equal(sig.values.reshape(9, n_t), obs.y)
+    # every sensor moves 0.2 m/s x t along y: 0.3 m at the first sample
+    np.testing.assert_allclose(sig.values[:, 1, 0], 0.3, rtol=1e-12)
+    np.testing.assert_allclose(sig.values[:, 1, :], np.broadcast_to(0.2 * sig.t, (3, n_t)),
+                               rtol=1e-12)
+    assert np.abs(sig.values[:, [0, 2], :]).max() <= 1e-12
+    part = sig.samples(10)
+    np.testing.assert_array_equal(part.t, t0 + dt * np.arange(10, n_t))
+
+
 def test_signals_from_rows_layout_and_indexing(sset):
     t = np.linspace(0.0, 2e-3, 11)
     rows = np.arange(9 * 11, dtype=float).reshape(9, 11)
