@@ -66,7 +66,8 @@ def test_python_dash_m_and_version():
 def test_progress_only_on_a_terminal_or_when_asked(mesh_file, capsys):
     args = ["modes", str(mesh_file), "--n-modes", "3", "--no-cache"]
     assert main(args) == 0  # pytest's stderr is not a terminal: no progress lines
-    assert "factorising" not in capsys.readouterr().err and "dense" not in capsys.readouterr().err
+    err = capsys.readouterr().err  # read once: a second read returns only what came since
+    assert err == "", err
     assert main(args + ["--progress"]) == 0
     err = capsys.readouterr().err
     assert "body:" in err and "s]" in err

@@ -222,12 +222,57 @@ def test_p2_interpolation_reproduces_quadratic_fields_on_straight_cells():
     assert np.abs(A1 @ field(box(1).points).ravel() - field(x).ravel()).max() > 1e-3
 
 
-def test_interpolation_matrix_from_located_points_matches():
+#: The 10-node tetrahedron by hand (VTK order): vertex a is L_a (2 L_a - 1), edge node (a b)
+#: is 4 L_a L_b, the edges in this order.
+VTK_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+
+
+def _by_brute_force(body, x):
+    """Cell (lowest index containing x) and barycentrics of x in its straight vertex tet."""
+    v = body.points[body.vertex_cells]                                  # (m, 4, 3)
+    T = np.stack([v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]], axis=2)
+    cells, bary = [], []
+    for p in x:
+        lam = np.linalg.solve(T, (p - v[:, 0])[..., None])[..., 0]   # (m, 3)
+        L = np.column_stack([1.0 - lam.sum(axis=1), lam])
+        c = int(np.flatnonzero(L.min(axis=1) >= -1e-12)[0])
+        cells.append(c)
+        bary.append(L[c])
+    return np.array(cells), np.array(bary)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_interpolation_matrix_entries_from_barycentrics_by_hand(order):
+    """Each row against the shape functions written out from the barycentrics of a point,
+    found by brute force over every cell (no Newton, no `shape`, no `locate_points`)."""
+    body = box(order)
+    rng = np.random.default_rng(11)
+    pick = rng.integers(0, body.n_cells, 12)
+    lam = rng.dirichlet(np.ones(4), size=12) * 0.96 + 0.01       # strictly inside a cell
+    v = body.points[body.vertex_cells[pick]]
+    x = np.einsum("ka,kad->kd", lam, v)
+    cells, L = _by_brute_force(body, x)
+    np.testing.assert_array_equal(cells, pick)
+    if order == 1:
+        N = L
+    else:
+        N = np.column_stack([L * (2 * L - 1)] + [4 * L[:, a] * L[:, b] for a, b in VTK_EDGES])
+    want = np.zeros((3 * len(x), 3 * body.n_points))
+    for i, (c, n_i) in enumerate(zip(cells, N)):
+        for node, value in zip(body.cells[c], n_i):
+            for comp in range(3):
+                want[3 * i + comp, 3 * node + comp] += value
+    A = interpolation_matrix(body, x).toarray()
+    np.testing.assert_allclose(A, want, rtol=0, atol=1e-12)
+    got_cells, xi = locate_points(body, x)
+    np.testing.assert_array_equal(got_cells, cells)
+    np.testing.assert_allclose(interpolation_matrix_from(body, got_cells, xi).toarray(), want,
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(xi, L[:, 1:], rtol=0, atol=1e-12)  # straight cells: xi = L1..L3
+
+
+def test_interpolation_matrix_from_validation():
     body = box(2)
-    x = ORIGIN + np.array([[0.1, 0.2, 0.3], [0.9, 0.5, 0.05]])
-    cells, xi = locate_points(body, x)
-    diff = interpolation_matrix_from(body, cells, xi) - interpolation_matrix(body, x)
-    assert abs(diff).max() == 0.0
     with pytest.raises(ValueError, match="cells must index 0..71"):
         interpolation_matrix_from(body, [72], [[0.1, 0.1, 0.1]])
     with pytest.raises(ValueError, match=r"xi must be finite with shape \(k, 3\) = \(1, 3\)"):
