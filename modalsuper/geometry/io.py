@@ -162,6 +162,8 @@ def _read_regions(mesh, blocks):
         for i, b in blocks:
             tags = np.asarray(mesh.cell_data["gmsh:physical"][i])
             for tag in np.unique(tags):
+                if tag == 0:  # gmsh 2: the cell is in no physical group
+                    continue
                 name = names.get(int(tag), f"physical_{int(tag)}")
                 idx = offsets[i] + np.flatnonzero(tags == tag)
                 regions[name] = np.concatenate([regions.get(name, []), idx]).astype(np.int64)
@@ -217,7 +219,9 @@ def save(body: Body, path, *, msh_version: str = "4.1", binary: bool = False) ->
         cell_data, cell_sets, field_data = {}, {}, {}
         if fmt == "gmsh":
             tags, field_data = _physical_tags(body)
-            cell_data = {"gmsh:physical": [tags], "gmsh:geometrical": [tags]}
+            # physical tag 0: no physical group (a body without regions gets none back)
+            phys = tags if body.regions else np.zeros_like(tags)
+            cell_data = {"gmsh:physical": [phys], "gmsh:geometrical": [tags]}
             kwargs = {"file_format": "gmsh22", "binary": binary}
         elif fmt == "abaqus":
             cell_sets = {k: [np.asarray(v)] for k, v in body.regions.items()}
