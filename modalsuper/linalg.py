@@ -40,8 +40,7 @@ PREFERENCE = ("pardiso", "cholespy", "cvxopt", "superlu")
 BACKEND_NAMES = {"pardiso": "pardiso(mkl)", "cholespy": "cholmod(cholespy)", "cvxopt": "cholmod(cvxopt)",
                  "superlu": "superlu"}
 
-#: A matrix counts as symmetric when max |A - A^T| <= SYMMETRY_RTOL * max |A|.
-SYMMETRY_RTOL = 1e-12
+from .tolerances import SYMMETRY_RTOL  # noqa: E402 (defined in tolerances.py)
 
 
 class NotPositiveDefiniteError(ValueError):

@@ -157,3 +157,117 @@ RESIDUAL_PSD_RTOL = 1e-8
 #: A node penetrates when its gap is below -this * (speed * contact-time
 #: estimate); candidates are widened when a non-candidate boundary node does.
 PENETRATION_RTOL = 1e-6
+
+# -- floating frame (modalsuper.floating) ---------------------------------------------------
+
+#: The inertia tensor must be symmetric: max |J - J^T| at most this times max |J|
+#: (it is then symmetrised). Tensors from an FE mass matrix are symmetric to rounding.
+INERTIA_SYMMETRY_RTOL = 1e-10
+
+#: Principal moments closer than this times the largest one are taken as equal
+#: (their mean): a symmetric top given in a rotated frame has eigenvalues that
+#: differ by rounding (~1e-16), and the symmetric-top solution is the exact one.
+#: Merging moments that differ by delta changes the rates by about delta, i.e.
+#: 6e-10 rad after 100 turns at this value.
+INERTIA_EQUAL_RTOL = 1e-12
+
+#: An inertia tensor violates the triangle inequality I_3 <= I_1 + I_2 (no mass
+#: distribution has it) when I_3 exceeds I_1 + I_2 by more than this times I_3;
+#: a flat body has equality, up to rounding.
+INERTIA_TRIANGLE_RTOL = 1e-10
+
+#: The initial orientation must be a rotation: max |R0^T R0 - I| at most this
+#: and det R0 > 0; it is then replaced by its nearest rotation (polar factor).
+ROTATION_ORTHO_TOL = 1e-9
+
+#: Jacobi elliptic functions (`modalsuper.floating.elliptic`): below this
+#: complementary parameter m1 = 1 - m, descending Landen steps (each maps the
+#: complementary modulus k' to 2 sqrt(k') / (1 + k')) come before
+#: `scipy.special.ellipj`. Measured against mpmath: ellipj alone has 2.5e-10
+#: (m1 = 1e-8) to 5.5e-7 (m1 = 1e-16) relative errors in cn and dn; with the
+#: steps at 0.5, 3e-15 at every m1 down to 1e-200.
+JACOBI_LANDEN_M1 = 0.5
+
+# -- moved from the stages' modules (each re-exports its names) -----------------------
+
+# modalsuper/spectra/lines.py
+#: A mode above the Nyquist frequency whose line amplitude exceeds this
+#: fraction of the channel's largest line raises an `AliasWarning`.
+DEFAULT_ALIAS_RTOL = 1e-3
+
+# modalsuper/spectra/peaks.py
+#: Default relative prominence of a spectral peak (fraction of the largest
+#: amplitude in the searched band), `find_peaks_spectrum` and `identify`.
+DEFAULT_PROMINENCE = 0.05
+
+# modalsuper/fem/model.py
+#: A P2 cell counts as straight when every edge node is within
+#: ``STRAIGHT_EDGE_RTOL * (longest edge)`` of its edge midpoint.
+STRAIGHT_EDGE_RTOL = 1e-12
+
+# modalsuper/fem/model.py
+#: Poisson ratios above this trigger a `LockingWarning`.
+LOCKING_NU = 0.45
+
+# modalsuper/response/direct.py
+#: Central difference: dt may be at most CD_SAFETY * 2 / omega_est.
+CD_SAFETY = 0.98
+
+# modalsuper/response/direct.py
+#: A nodal initial field of a constrained model must be representable as T q
+#: to this relative accuracy (max |T q - u| / max |u|).
+REPRESENT_RTOL = 1e-10
+
+# modalsuper/geometry/validate.py
+#: A cell is degenerate when 6·|V| / l_max³ (1/√2 for a regular tetrahedron,
+#: after scaling by √2 · 6 / 6) falls below this value.
+DEGENERATE_QUALITY = 1e-8
+
+# modalsuper/geometry/locate.py
+#: A point belongs to a cell when its smallest barycentric coordinate there is
+#: >= -LOCATE_TOL (dimensionless; a point about LOCATE_TOL * cell height
+#: outside a boundary face still counts as inside the body).
+LOCATE_TOL = 1e-10
+
+# modalsuper/geometry/locate.py
+#: Newton on the isoparametric map stops when the full step is at most
+#: NEWTON_TOL in every reference coordinate (dimensionless); the final step is
+#: applied, so xi is then accurate to rounding.
+NEWTON_TOL = 1e-13
+
+# modalsuper/linalg.py
+#: A matrix counts as symmetric when max |A - A^T| <= SYMMETRY_RTOL * max |A|.
+SYMMETRY_RTOL = 1e-12
+
+# modalsuper/geometry/_gmsh.py
+#: A curved 10-node cell whose Jacobian ratio (`validate.p2_jacobian_min`)
+#: falls below this value has its edges straightened (the same threshold as
+#: gmsh's Mesh.HighOrderThresholdMin).
+P2_JACOBIAN_THRESHOLD = 0.1
+
+# modalsuper/contact/solver.py
+#: Linearised rigid rotation (rad) past which further episodes are not resolved.
+ROTATION_LIMIT = 0.2
+
+# modalsuper/response/modal.py
+#: Phases are reduced exactly up to this many periods (`_kernels` Cody-Waite range).
+MAX_PERIODS = 2.0**33
+
+# -- inline literals named ------------------------------------------------------------------
+
+#: Times count as uniformly sampled when the spread of their steps is at most
+#: this times the mean step (`identify`, `modal_response`'s Nyquist note, the
+#: sample count of a scene's record, which also absorbs t_end * fs rounding).
+UNIFORM_RTOL = 1e-9
+
+#: `balance`: the load's participations phi^T F must equal the response's to
+#: this relative accuracy (else the response belongs to another load or basis).
+PARTICIPATION_RTOL = 1e-12
+
+#: `balance`: a rigid motion counts as held by the constraint when the
+#: projector on the free directions moves its unit vector by more than this.
+FREE_DIRECTION_RTOL = 1e-12
+
+#: `solve_contact`: the approach velocity must lie in H0 to this relative
+#: M-norm (else it is not a free motion of the model).
+H0_RESIDUAL_RTOL = 1e-8

@@ -184,7 +184,7 @@ def _free_projector(model, scales):
     Q, _ = np.linalg.qr(scales[:, None] * C)
     P = Q @ Q.T
     held = tuple(m for k, m in enumerate(MOTIONS)
-                 if np.linalg.norm(P[:, k] - np.eye(6)[:, k]) > 1e-12)
+                 if np.linalg.norm(P[:, k] - np.eye(6)[:, k]) > tol.FREE_DIRECTION_RTOL)
     return P, model.constraint.free, held
 
 
@@ -286,7 +286,7 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
                             basis.phi[nz][:, pos].T @ load.F[nz]])
         p_scale = max(float(np.abs(p).max(initial=0.0)),
                       float(np.abs(response.p).max(initial=0.0)))
-        if np.abs(p - response.p).max(initial=0.0) > 1e-12 * p_scale:
+        if np.abs(p - response.p).max(initial=0.0) > tol.PARTICIPATION_RTOL * p_scale:
             raise ValueError("load.F does not match the response: its participations phi^T F "
                              "differ from response.p (the response was computed for another "
                              "spatial load, or with another basis)")

@@ -60,8 +60,7 @@ log = logging.getLogger(__name__)
 MAX_WIDEN = 6
 #: Steps with zero force after which a contact segment ends (and free flight begins).
 LINGER_STEPS = 40
-#: Linearised rigid rotation (rad) past which further episodes are not resolved.
-ROTATION_LIMIT = 0.2
+from ..tolerances import ROTATION_LIMIT  # noqa: E402 (defined in tolerances.py)
 
 
 class ContactError(ValueError):
@@ -187,7 +186,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     qd_init = Phi.T @ Mv
     r = v0 - basis.phi0 @ qd_init[:n_r]
     rel = float(np.sqrt(max(r @ (model.M @ r), 0.0) / max(v0 @ Mv, 1e-300)))
-    if rel > 1e-8:
+    if rel > tol.H0_RESIDUAL_RTOL:
         raise ContactError(f"the approach velocity -speed * normal = {(-wall.speed * normal)!r} "
                            f"m/s is not a free rigid motion of this model (relative residual "
                            f"{rel:.2e} outside H0 = {basis.rigid_labels}); choose a normal "

@@ -44,12 +44,9 @@ from ..geometry.shape_functions import dshape
 
 __all__ = ["Material", "FEModel", "LockingWarning", "curved_cells", "STRAIGHT_EDGE_RTOL", "ASSEMBLERS"]
 
-#: A P2 cell counts as straight when every edge node is within
-#: ``STRAIGHT_EDGE_RTOL * (longest edge)`` of its edge midpoint.
-STRAIGHT_EDGE_RTOL = 1e-12
+from ..tolerances import STRAIGHT_EDGE_RTOL  # noqa: E402 (defined in tolerances.py)
 
-#: Poisson ratios above this trigger a `LockingWarning`.
-LOCKING_NU = 0.45
+from ..tolerances import LOCKING_NU  # noqa: E402 (defined in tolerances.py)
 
 #: Names accepted by ``FEModel.from_body(..., assembler=...)``.
 ASSEMBLERS = ("numba", "skfem")

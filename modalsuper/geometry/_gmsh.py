@@ -58,10 +58,7 @@ GMSH_TO_VTK_TET10 = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 8])
 
 _TET4, _TET10 = 4, 11  # gmsh element type numbers
 
-#: A curved 10-node cell whose Jacobian ratio (`validate.p2_jacobian_min`)
-#: falls below this value has its edges straightened (the same threshold as
-#: gmsh's Mesh.HighOrderThresholdMin).
-P2_JACOBIAN_THRESHOLD = 0.1
+from ..tolerances import P2_JACOBIAN_THRESHOLD  # noqa: E402 (defined in tolerances.py)
 
 #: Options set by `session` (name → value). One thread and a fixed seed make
 #: meshes reproducible; no terminal output keeps library code quiet.

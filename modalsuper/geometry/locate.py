@@ -72,15 +72,9 @@ __all__ = [
     "NEWTON_MAXITER",
 ]
 
-#: A point belongs to a cell when its smallest barycentric coordinate there is
-#: >= -LOCATE_TOL (dimensionless; a point about LOCATE_TOL * cell height
-#: outside a boundary face still counts as inside the body).
-LOCATE_TOL = 1e-10
+from ..tolerances import LOCATE_TOL  # noqa: E402 (defined in tolerances.py)
 
-#: Newton on the isoparametric map stops when the full step is at most
-#: NEWTON_TOL in every reference coordinate (dimensionless); the final step is
-#: applied, so xi is then accurate to rounding.
-NEWTON_TOL = 1e-13
+from ..tolerances import NEWTON_TOL  # noqa: E402 (defined in tolerances.py)
 
 #: Newton iterations per (point, cell) pair before giving up.
 NEWTON_MAXITER = 50

@@ -23,9 +23,7 @@ __all__ = [
     "DEGENERATE_QUALITY",
 ]
 
-#: A cell is degenerate when 6·|V| / l_max³ (1/√2 for a regular tetrahedron,
-#: after scaling by √2 · 6 / 6) falls below this value.
-DEGENERATE_QUALITY = 1e-8
+from ..tolerances import DEGENERATE_QUALITY  # noqa: E402 (defined in tolerances.py)
 
 _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 

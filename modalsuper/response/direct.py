@@ -126,15 +126,12 @@ _ALIASES = {"generalised-alpha": "generalized-alpha", "genalpha": "generalized-a
 #: Quantities the observation rows can record.
 from ..conventions import QUANTITIES  # noqa: E402  (re-exported)
 
-#: Central difference: dt may be at most CD_SAFETY * 2 / omega_est.
-CD_SAFETY = 0.98
+from ..tolerances import CD_SAFETY  # noqa: E402 (defined in tolerances.py)
 
 #: Power iterations of `estimate_omega_max` by default.
 POWER_ITERATIONS = 60
 
-#: A nodal initial field of a constrained model must be representable as T q
-#: to this relative accuracy (max |T q - u| / max |u|).
-REPRESENT_RTOL = 1e-10
+from ..tolerances import REPRESENT_RTOL  # noqa: E402 (defined in tolerances.py)
 
 
 class StabilityError(ValueError):

@@ -43,6 +43,7 @@ from typing import Optional
 import numpy as np
 import scipy.sparse as sp
 
+from .. import tolerances as tol
 from ..conventions import QUANTITY_CODES
 from . import _kernels as kern
 from ..loads import ForceHistories, Load, PiecewiseLinear
@@ -388,8 +389,7 @@ def modal_rows(basis, sel, C):
 _modal_rows = modal_rows  # the old name
 
 
-#: Phases are reduced exactly up to this many periods (`_kernels` Cody-Waite range).
-MAX_PERIODS = 2.0**33
+from ..tolerances import MAX_PERIODS  # noqa: E402 (defined in tolerances.py)
 
 
 def _check_periods(info, omega_max, t_max):
@@ -405,7 +405,7 @@ def _uniform_step(t):
     if t.size < 3:
         return None
     d = np.diff(t)
-    if np.all(d > 0) and np.ptp(d) <= 1e-9 * d.mean():
+    if np.all(d > 0) and np.ptp(d) <= tol.UNIFORM_RTOL * d.mean():
         return float(d.mean())
     return None
 

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from .. import tolerances as tol
 from .lines import DEFAULT_ALIAS_RTOL, alias_frequency, check_aliasing
 from .peaks import (DEFAULT_PROMINENCE, cluster_note, find_peaks_spectrum, match_peaks,
                     mode_clusters, precision_recall)
@@ -113,7 +114,7 @@ class Identification(Mapping):
 # -- identification -------------------------------------------------------------------------
 def _fs_of(t):
     d = np.diff(t)
-    if t.size < 4 or not (np.all(d > 0) and np.ptp(d) <= 1e-9 * d.mean()):
+    if t.size < 4 or not (np.all(d > 0) and np.ptp(d) <= tol.UNIFORM_RTOL * d.mean()):
         raise ValueError("signals must be uniformly sampled (>= 4 samples, ascending)")
     return 1.0 / float(d.mean())
 

@@ -30,9 +30,7 @@ from .peaks import DEFAULT_PROMINENCE
 __all__ = ["DEFAULT_ALIAS_RTOL", "AliasWarning", "alias_frequency", "LineSpectrum",
            "line_spectrum", "AliasedMode", "check_aliasing"]
 
-#: A mode above the Nyquist frequency whose line amplitude exceeds this
-#: fraction of the channel's largest line raises an `AliasWarning`.
-DEFAULT_ALIAS_RTOL = 1e-3
+from ..tolerances import DEFAULT_ALIAS_RTOL  # noqa: E402 (defined in tolerances.py)
 
 class AliasWarning(UserWarning):
     """Modes above the Nyquist frequency carry energy and fold into the spectrum."""

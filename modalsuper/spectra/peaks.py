@@ -21,9 +21,7 @@ import scipy.signal as sig
 __all__ = ["DEFAULT_PROMINENCE", "Peaks", "find_peaks_spectrum", "PeakMatch", "match_peaks",
            "PrecisionRecall", "precision_recall", "mode_clusters", "cluster_note"]
 
-#: Default relative prominence of a spectral peak (fraction of the largest
-#: amplitude in the searched band), `find_peaks_spectrum` and `identify`.
-DEFAULT_PROMINENCE = 0.05
+from ..tolerances import DEFAULT_PROMINENCE  # noqa: E402 (defined in tolerances.py)
 
 
 # -- peaks ----------------------------------------------------------------------------------

@@ -208,7 +208,7 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
             signals[quantity], info = r.signals(sset, quantity), r.info
         else:
             fs, t_end = scene.time["fs"], scene.time["t_end"]
-            n_t = int(np.floor(t_end * fs + 1e-9)) + 1
+            n_t = int(np.floor(t_end * fs * (1 + tol.UNIFORM_RTOL))) + 1
             obs = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, quantity, v0=v0, model=model,
                           modes=modes_used, projection="numba")
             signals[quantity], info = obs.signals, obs.info
