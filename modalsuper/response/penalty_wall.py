@@ -40,9 +40,9 @@ Every node on its wall spring alone rings at ``omega_p = sqrt(alpha)
 omega_K``. On the P2 rods of the tests the springs of the end face sum to
 9-15 ``alpha E A / h_x`` (h_x the element length; LS-DYNA's default ``0.1
 K_bulk A^2 / V`` is about ``0.03 E A / h`` for nu = 0). A stiffer wall
-(larger alpha) converges to the rigid wall (penetration falls like
-``alpha^-1/2``, the springs' extra contact time faster) at the price of
-``sqrt(alpha)`` more steps.
+(larger alpha) converges to the rigid wall (per tenfold alpha the
+penetration falls 3.5-5 fold, the springs' extra contact time about tenfold)
+at the price of ``sqrt(alpha)`` more steps.
 
 The step
 --------
@@ -50,9 +50,10 @@ The step
 rounded down so that a whole number of steps ends on `t_end`. The second
 bound is the one that usually acts: a node that hits its spring between two
 steps gains or loses energy, and the error grows fast once ``omega_p dt``
-passes about 0.5 (measured on the rod: energy after / before - 1 is 6e-3 at
-``omega_p dt = 1``, 2e-4 at 0.4, 2e-5 at 0.1; about ``dt^2``). LS-DYNA's
-default SOFSCL = 0.1 is ``omega_p dt = 0.32``. A given dt must be at most
+passes about 0.5 (P2 rod 20 x 2 x 2, alpha = 1: energy after / before - 1
+is 6e-3 at ``omega_p dt = 1``, 2e-4 at 0.4, 2e-5 at 0.125, about ``dt^2``;
+on 20 x 1 x 1 it is 0.11 at 0.9 of the bare stability limit). LS-DYNA's default SOFSCL = 0.1 is
+``omega_p dt = 0.32``. A given dt must be at most
 ``CD_SAFETY`` times the stability limit (`StabilityError` otherwise).
 
 The scheme
@@ -75,10 +76,14 @@ factorisation, one solve per step, same springs k_i; the stability limit
 by power iterations on ``(K + W^T diag(k) W, M)``, every spring active, an
 upper bound for any set of active springs). It is not what LS-DYNA runs,
 but it integrates the semi-discrete system the modal basis is built on:
-on a P2 rod one element across the HRZ-lumped mass leaves 4 % of the speed
-in transverse vibration after the impact (rebound 0.955 v against 0.995 v
-with the consistent mass on the same 40 x 1 x 1 mesh; 0.973 v on 20 x 2 x
-2), which no refinement of alpha or dt removes (`benchmarks/bench_penalty_wall.py`).
+on a P2 rod one element across, the HRZ-lumped mass leaves 4 % of the speed
+in transverse vibration after the impact (alpha = 1: rebound 0.958 v
+against 0.996 v with the consistent mass on the same 40 x 1 x 1 mesh; 0.974
+v on 20 x 2 x 2), which no refinement of alpha or dt removes
+(`benchmarks/bench_penalty_wall.py`). With the consistent mass the springs
+ring faster than omega_p (the consistent mass of a surface node is
+smaller): keep ``resolution <= 0.4`` there (at the bare stability limit and
+alpha >= 10 the energy grows by 3-15 %).
 
 Outputs
 -------
@@ -361,6 +366,17 @@ def _split_mass(M_r):
     return md, minv, blk, np.ascontiguousarray(B), np.ascontiguousarray(Binv)
 
 
+def _csr(A):
+    """CSR arrays for the kernel: int32 indices (less memory traffic), float64 data."""
+    A = sp.csr_matrix(A, dtype=np.float64)
+    if not A.has_sorted_indices:  # a copy: csr_matrix may share the caller's arrays
+        A = A.copy()
+        A.sort_indices()
+    it = np.int32 if max(A.nnz, A.shape[1]) < 2 ** 31 - 1 else np.int64
+    return (np.ascontiguousarray(A.indptr, dtype=it), np.ascontiguousarray(A.indices, dtype=it),
+            np.ascontiguousarray(A.data))
+
+
 def _initial_velocity(model, wall):
     v = np.tile(-wall.speed * np.asarray(wall.normal), model.body.n_points)
     if model.T is None:
@@ -565,7 +581,6 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
     m_node = m_nodal[0::3]
     total = float(m_node.sum())
     K_r = sp.csr_matrix(model.reduced()[0], dtype=np.float64)
-    K_r.sort_indices()
     nrm = np.asarray(wall.normal)
     proj = np.asarray(model.body.points, dtype=np.float64) @ nrm
     plane = float(proj.min() - wall.gap)
@@ -584,7 +599,7 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
         M_L = sp.diags(m_nodal).tocsr()
         M_r = M_L if T is None else sp.csr_matrix(T.T @ (M_L @ T))
         md, minv, blk, B, Binv = _split_mass(0.5 * (M_r + M_r.T))
-        omega_bound = float(np.sqrt(omega_K ** 2 + omega_p ** 2))  # Weyl: a true bound
+        omega_bound = float(np.sqrt(omega_K ** 2 + omega_p ** 2))  # Weyl, given omega_K
         solver = "diagonal" if blk.size == 0 else f"diagonal + {blk.size}x{blk.size} block"
     else:
         M_r = sp.csr_matrix(model.reduced()[1])
@@ -614,17 +629,13 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
     f_step, g_step = np.empty(n_steps + 1), np.empty(n_steps + 1)
     kin, strain, pen = np.empty(n_save), np.empty(n_save), np.empty(n_save)
     y_u, y_v = np.empty((n_obs, n_save)), np.empty((n_obs, n_save))
+    if mass == "lumped":
+        K3, W3 = _csr(K_r), _csr(W)
+        C3 = _csr(sp.csr_matrix((0, model.n_q)) if Cq is None else Cq)
     t1 = time.perf_counter()
     if mass == "lumped":
-        if Cq is None:
-            Cp, Ci, Cx = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
-        else:
-            Cp, Ci, Cx = Cq.indptr.astype(np.int64), Cq.indices.astype(np.int64), Cq.data
-        _k.cd_penalty(q, v, float(dt), n_steps, save_every, K_r.indptr.astype(np.int64),
-                      K_r.indices.astype(np.int64), K_r.data, W.indptr.astype(np.int64),
-                      W.indices.astype(np.int64), W.data.astype(np.float64), g0, kpen, minv,
-                      md, blk, B, Binv, Cp, Ci, np.asarray(Cx, np.float64), f_step, g_step, kin,
-                      strain, pen, y_u, y_v)
+        _k.cd_penalty(q, v, float(dt), n_steps, save_every, *K3, *W3, g0, kpen, minv, md, blk,
+                      B, Binv, *C3, f_step, g_step, kin, strain, pen, y_u, y_v)
     else:
         _run_consistent(q, v, float(dt), n_steps, save_every, K_r, W, g0, kpen, M_r,
                         factor.solve, Cq, f_step, g_step, kin, strain, pen, y_u, y_v)
