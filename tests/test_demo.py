@@ -1,7 +1,18 @@
-"""``modalsuper demo --quick``: run once in-process, check the files and summary.json."""
+"""``modalsuper demo --quick``: run once in-process, check the files and summary.json.
+
+The frequencies, matched modes and impact numbers of the coarse run are compared with the
+stored reference `REFERENCE` (``tests/demo_quick_reference.json``). When the model changes on
+purpose (mesh, material, solver, identification), regenerate it deliberately, with the reason::
+
+    python tests/test_demo.py --regenerate "why the numbers change"
+
+which runs ``modalsuper demo --quick`` once and rewrites the file (the reason, the date and the
+versions are stored with it); review the diff before committing it.
+"""
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +20,28 @@ import pytest
 pytestmark = pytest.mark.gmsh
 
 SENSORS = ("left_foreleg", "left_hindleg", "nose", "left_ear", "tail", "belly")
+REFERENCE = Path(__file__).resolve().parent / "demo_quick_reference.json"
+#: Relative tolerance of the stored frequencies: the eigen-solver converges to ~1e-12; a change
+#: of the model (rho by 0.1 %, one node moved) is well above it.
+FREQ_RTOL = 1e-6
+
+
+def reference_from_summary(summary) -> dict:
+    """The values of a --quick summary that the reference file keeps."""
+    out = {}
+    for name, s in summary["variants"].items():
+        imp = s["impact"]
+        out[name] = dict(
+            n_rigid=s["n_rigid"], rigid_labels=s["rigid_labels"], n_dofs=s["n_dofs"],
+            freq_hz=[float(f"{f:.10g}") for f in s["freq_hz"]],
+            matched_modes={k: se["matched_modes"] for k, se in s["sensors"].items()},
+            precision={k: se["precision"] for k, se in s["sensors"].items()},
+            recall={k: se["recall"] for k, se in s["sensors"].items()},
+            energy_before_J=imp["energy_before_J"], energy_after_J=imp["energy_after_J"],
+            rebound_velocity=imp["rebound_velocity"],
+            angular_velocity=imp["episodes"][-1]["angular_velocity"],
+            n_episodes=len(imp["episodes"]))
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -41,13 +74,55 @@ def test_summary_top_level(summary):
     assert set(summary["variants"]) == {"constrained", "free"}
 
 
+@pytest.fixture(scope="module")
+def reference():
+    return json.loads(REFERENCE.read_text())
+
+
+REGENERATE = ("if the model changed on purpose, regenerate with python tests/test_demo.py "
+              "--regenerate 'reason' and review the diff")
+
+
+@pytest.mark.parametrize("variant", ["constrained", "free"])
+def test_against_the_stored_reference(summary, reference, variant):
+    want = reference["variants"][variant]
+    got = reference_from_summary(summary)[variant]
+    assert (got["n_rigid"], got["rigid_labels"], got["n_dofs"]) == (
+        want["n_rigid"], want["rigid_labels"], want["n_dofs"]), REGENERATE
+    np.testing.assert_allclose(got["freq_hz"], want["freq_hz"], rtol=FREQ_RTOL, atol=0,
+                               err_msg=REGENERATE)
+    assert got["matched_modes"] == want["matched_modes"], REGENERATE
+    for k in SENSORS:
+        for what in ("precision", "recall"):
+            assert got[what][k] == pytest.approx(want[what][k], rel=1e-12), (k, what)
+    assert got["n_episodes"] == want["n_episodes"]
+    for key in ("energy_before_J", "energy_after_J"):
+        assert got[key] == pytest.approx(want[key], rel=1e-5), key
+    np.testing.assert_allclose(got["rebound_velocity"], want["rebound_velocity"], rtol=1e-4,
+                               atol=1e-8)
+    np.testing.assert_allclose(got["angular_velocity"], want["angular_velocity"], rtol=1e-4,
+                               atol=1e-8)
+
+
+def test_reference_headline_numbers(reference):
+    """The numbers the README and the brief quote, read from the reference itself."""
+    c, f = reference["variants"]["constrained"], reference["variants"]["free"]
+    assert (c["n_rigid"], f["n_rigid"]) == (1, 6)
+    assert round(c["energy_before_J"], 5) == 1.97120 and round(c["energy_after_J"], 5) == 1.97121
+    assert 0.087 < c["rebound_velocity"][0] < 0.089
+    assert 0.155 < f["angular_velocity"][1] < 0.165
+    assert len(c["freq_hz"]) == len(f["freq_hz"]) == 30
+    for v in (c, f):
+        assert set(v["matched_modes"]) == set(SENSORS)
+        assert all(m is None or 1 <= m <= 30 for ms in v["matched_modes"].values() for m in ms)
+
+
 @pytest.mark.parametrize("variant, n_rigid", [("constrained", 1), ("free", 6)])
 def test_variant(summary, variant, n_rigid):
     s = summary["variants"][variant]
     assert s["n_rigid"] == n_rigid
     f = np.array(s["freq_hz"])
     assert f.size == summary["settings"]["n_modes"]
-    assert np.all(f > 0) and np.all(np.diff(f) >= 0)
     imp = s["impact"]
     assert imp["speed"] == 0.1 and imp["duration"] > 0 and imp["model"] == "contact"
     # a rigid wall does no work: the horse leaves with the approach energy (1 %, issue 12)
@@ -73,7 +148,10 @@ def test_variant(summary, variant, n_rigid):
         assert len(se["position"]) == 3 and all(math.isfinite(x) for x in se["position"])
         assert isinstance(se["peaks_hz"], list) and isinstance(se["matched_modes"], list)
         assert len(se["peaks_hz"]) == len(se["matched_modes"])
-        assert se["recall"] is None or 0.0 <= se["recall"] <= 1.0
+        # every matched peak is within the resolution of its mode's frequency
+        for p, m in zip(se["peaks_hz"], se["matched_modes"]):
+            if m is not None:
+                assert abs(p - f[m - 1]) <= r["resolution_hz"], (name, m, p)
     found = [n for n, se in s["sensors"].items()
              if any(m is not None for m in se["matched_modes"]) and (se["recall"] or 0) > 0]
     assert len(found) >= 3, found
@@ -107,3 +185,54 @@ def test_report(demo_out):
     assert "Sampling rule" in md and "2.5" in md
     html = (demo_out / "report.html").read_text()
     assert "<table>" in html and "Sampling rule" in html
+
+
+def _dump(obj, depth=0) -> str:
+    """JSON with one key per line and every list on one line (a readable diff)."""
+    if not isinstance(obj, dict) or not obj:
+        return json.dumps(obj)
+    pad = " " * (depth + 1)
+    items = [f"{pad}{json.dumps(k)}: {_dump(v, depth + 1)}" for k, v in obj.items()]
+    return "{\n" + ",\n".join(items) + "\n" + " " * depth + "}"
+
+
+def _regenerate(reason: str) -> None:
+    """Run ``modalsuper demo --quick`` and rewrite `REFERENCE` (see the module docstring)."""
+    import datetime
+    import tempfile
+
+    import numpy
+    import scipy
+
+    from modalsuper.cli.main import main
+
+    try:
+        import gmsh
+        gmsh_version = gmsh.__version__
+    except ImportError:
+        raise SystemExit("the demo needs gmsh (the 'shapes' extra)") from None
+    with tempfile.TemporaryDirectory() as out:
+        if main(["demo", "--quick", "--out", out, "--quiet"]) != 0:
+            raise SystemExit("modalsuper demo --quick failed")
+        summary = json.loads((Path(out) / "summary.json").read_text())
+    data = {
+        "about": "modalsuper demo --quick: the values tests/test_demo.py compares with",
+        "regenerate": "python tests/test_demo.py --regenerate 'reason'",
+        "reason": reason,
+        "generated": datetime.date.today().isoformat(),
+        "versions": {"gmsh": gmsh_version, "numpy": numpy.__version__,
+                     "scipy": scipy.__version__},
+        "settings": summary["settings"],
+        "variants": reference_from_summary(summary),
+    }
+    REFERENCE.write_text(_dump(data) + "\n")
+    print(f"wrote {REFERENCE}")
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description=_regenerate.__doc__)
+    ap.add_argument("--regenerate", metavar="REASON", required=True,
+                    help="why the reference changes (stored in the file)")
+    _regenerate(ap.parse_args().regenerate)
