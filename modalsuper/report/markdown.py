@@ -145,12 +145,17 @@ def demo_markdown(summary, tables=None) -> str:
         L += [f"- dim H0 = {s['n_rigid']} ({', '.join(s['rigid_labels'])}); FE DOFs "
               f"{s['n_dofs']}; mesh {s['mesh']['n_nodes']} nodes, {s['mesh']['n_cells']} cells",
               _impact_line(imp),
-              f"- truncation: load participation omitted by the {len(s['freq_hz'])} modes "
-              f"{tr['load_participation_omitted']:.3g} (share of F^T M^-1 F, a worst case "
-              "that ignores the pulse's time shape: the half-sine's spectrum falls off above "
-              "~1.5 / duration, so the modes above the basis are weakly excited but not "
-              "zero; the signals are those of the truncated model); effective mass kept "
-              + ", ".join(f"{k} {val:.3f}" for k, val in tr["effective_mass_kept"].items()), ""]
+              f"- truncation, {len(s['freq_hz'])} modes kept: "
+              f"{tr['pulse_energy_below_f_max']:.4f} of the force history's spectral energy "
+              "lies below the highest kept mode (what the omitted modes could be driven "
+              f"dynamically by is the rest); the kept modes carry "
+              f"{tr['static_compliance_kept']:.3f} of the load's static (inertia-relief) "
+              "compliance; effective mass kept "
+              + ", ".join(f"{k} {val:.3f}" for k, val in tr["effective_mass_kept"].items())
+              + f". (For comparison, the share of F^T M^-1 F the kept modes do not carry is "
+              f"{tr['load_participation_omitted']:.3g}: a worst case that ignores the time "
+              "shape of the force and is dominated by modes far above anything it excites.)",
+              ""]
         L += ["### Conservation", "",
               f"- energy after the pulse {c['energy_J']:.6g} J (before: {c['energy_before_J']:.6g}"
               f" J, work of the wall force {c['work_J']:.6g} J); relative drift "

@@ -84,8 +84,11 @@ summary.json
         modes closer than the resolution: mode numbers), ``aliased`` (list
         of modes above Nyquist with energy; empty by the rule).
     ``truncation``
-        ``load_participation_omitted`` (fraction of ``F^T M^-1 F`` that
-        the modes of the basis do not carry), ``effective_mass_kept``
+        ``pulse_energy_below_f_max`` (share of the force history's spectral
+        energy below the highest kept mode), ``static_compliance_kept``
+        (share of the load's inertia-relief static compliance the kept modes
+        carry), ``load_participation_omitted`` (fraction of ``F^T M^-1 F``
+        that the modes of the basis do not carry), ``effective_mass_kept``
         (x..rz fractions carried by H0 plus the kept modes).
     ``conservation``
         ``energy_rel_drift`` (energy after the pulse, max variation /
@@ -451,8 +454,9 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
                         basis.freq[:config.n_resolve], basis.mode_numbers[:config.n_resolve],
                         res_hz)],
                     aliased=[a.mode for a in aliased]),
-        truncation={k: trunc[k] for k in ("load_participation_omitted",
-                                          "effective_mass_kept")},
+        truncation={k: trunc[k] for k in ("pulse_energy_below_f_max", "static_compliance_kept",
+                                          "effective_mass_kept",
+                                          "load_participation_omitted")},
         conservation=dict(energy_rel_drift=bal.energy_drift,
                           momentum_rel_error=bal.momentum_error,
                           angular_momentum_rel_error=bal.angular_momentum_error,

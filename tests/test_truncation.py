@@ -1,0 +1,76 @@
+"""The truncation report: measures of what the kept modes leave out, against oracles.
+
+- `pulse_energy_below`: the half-sine's analytic Fourier transform integrated with
+  scipy's quad (Parseval), to 2e-3 absolute.
+- `static_compliance_kept`: the dense generalised eigen-decomposition (all modes:
+  share 1 to 1e-8; N modes: the spectral partial sum over the total, to 1e-8).
+"""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.integrate import quad
+
+from modalsuper.fem import FEModel, Material
+from modalsuper.geometry.structured import box_mesh
+from modalsuper.loads import ForceHistories, HalfSine, Load, PointForce, Rectangle
+from modalsuper.modal import ModalBasis
+from modalsuper.response.truncation import (pulse_energy_below, static_compliance_kept,
+                                            truncation_report)
+
+
+def _half_sine_share(T, f_cut):
+    def G2(f):  # |G(f)|^2 of sin(pi t / T) on [0, T]
+        w = 2 * np.pi * f
+        if abs(w * T - np.pi) < 1e-9:
+            return (T / 2) ** 2
+        return (np.pi * T * 2 * np.cos(w * T / 2) / (np.pi**2 - (w * T) ** 2)) ** 2
+    below = 2 * quad(G2, 0, f_cut, limit=400)[0]
+    return below / (T / 2)
+
+
+@pytest.mark.parametrize("f_cut", [20.0, 80.0, 150.0, 400.0])
+def test_pulse_energy_of_a_half_sine(f_cut):
+    T = 0.01
+    load = Load([1.0], HalfSine(0.0, T, peak=1.0))
+    assert pulse_energy_below(load, f_cut) == pytest.approx(_half_sine_share(T, f_cut), abs=2e-3)
+
+
+def test_pulse_energy_of_force_histories_is_that_of_the_total():
+    T = 0.01
+    load = Load([1.0, 0.0], Rectangle(0.0, T, peak=2.0))
+    fh = ForceHistories(np.eye(2), [0.0, 0.0, T, T], [[0.0, 1.5, 1.5, 0.0], [0.0, 0.5, 0.5, 0.0]])
+    for f in (30.0, 300.0):
+        assert pulse_energy_below(fh, f) == pytest.approx(pulse_energy_below(load, f), abs=1e-9)
+    # a rectangle's energy within its main lobe |f| < 1/T: int_{-1}^{1} sinc^2(pi u) du
+    main_lobe = quad(lambda u: np.sinc(u) ** 2, -1.0, 1.0)[0]
+    assert pulse_energy_below(load, 1 / T) == pytest.approx(main_lobe, abs=2e-3)
+
+
+@pytest.fixture(scope="module")
+def box():
+    model = FEModel.from_body(box_mesh(0.6, 0.2, 0.2, n=(3, 1, 1), order=2),
+                              Material(E=1e6, nu=0.3, rho=1000.0))
+    K, M = model.K.toarray(), model.M.toarray()
+    lam, X = sla.eigh(K, M)
+    return model, np.sqrt(np.maximum(lam[6:], 0)), X[:, 6:]
+
+
+def test_static_compliance_share_against_the_dense_spectral_sum(box):
+    model, omega, X = box
+    F = np.zeros(model.n_dofs)
+    F[3 * np.argmax(model.body.points[:, 0]) + 1] = 1.0
+    load = Load(F, HalfSine(0.0, 0.01, impulse=1.0))
+    c = (X.T @ F) ** 2 / omega**2
+    full = ModalBasis.compute(model, n_modes=X.shape[1] - 1)
+    assert static_compliance_kept(model, full, load, cache=False) == pytest.approx(
+        c[:-1].sum() / c.sum(), rel=1e-8)
+    five = ModalBasis.compute(model, n_modes=5)
+    assert static_compliance_kept(model, five, load, cache=False) == pytest.approx(
+        c[:5].sum() / c.sum(), rel=1e-8)
+    rep = truncation_report(model, five, load, cache=False)
+    assert set(rep) == {"pulse_energy_below_f_max", "static_compliance_kept",
+                        "effective_mass_kept", "load_participation_omitted", "f_max_kept_hz",
+                        "nyquist_hz"}
+    assert rep["f_max_kept_hz"] == pytest.approx(five.freq.max())
+    assert 0 < rep["static_compliance_kept"] < 1 and 0 < rep["pulse_energy_below_f_max"] <= 1
