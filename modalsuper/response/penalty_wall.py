@@ -114,6 +114,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..linalg import factorize_spd
+from ..tolerances import REPRESENT_RTOL
 from . import _penalty_kernel as _k
 from .direct import CD_SAFETY, POWER_ITERATIONS, StabilityError, estimate_omega_max
 
@@ -383,7 +384,7 @@ def _initial_velocity(model, wall):
         return v
     q = model.constraint.restrict(model.body, v, model.T)
     res = float(np.abs(model.T @ q - v).max())
-    if res > 1e-10 * wall.speed:
+    if res > REPRESENT_RTOL * wall.speed:
         raise ValueError(
             f"wall.normal={wall.normal} asks for a translation the rigid insert does not allow "
             f"(free motions {model.constraint.free}); use a normal along the insert's free "
