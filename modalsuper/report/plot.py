@@ -50,6 +50,8 @@ from ..sensors import COMPONENTS, Signals
 __all__ = [
     "COMPONENT_COLORS",
     "plot_signals",
+    "plot_signal_overview",
+    "envelope",
     "plot_spectrum",
     "plot_frequency_table",
     "plot_conservation",
@@ -159,6 +161,114 @@ def plot_signals(signals: Signals, name: str, *, ax=None):
     ax.set_title(f"sensor {name}: {signals.quantity}")
     ax.legend(loc="upper right", title="component")
     ax.grid(True, alpha=0.3)
+    return fig
+
+
+def envelope(t, y, n_bins):
+    """Min/max envelope of `y` over `n_bins` equal time bins (for drawing long records).
+
+    Parameters
+    ----------
+    t : array_like, shape (n_t,)
+        Ascending times, s.
+    y : array_like, shape (..., n_t)
+    n_bins : int
+
+    Returns
+    -------
+    tb : ndarray, shape (n,)
+        Bin centres, s (n <= n_bins; every sample is in one bin).
+    lo, hi : ndarray, shape (..., n)
+        Smallest and largest value in each bin.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tb, lo, hi = envelope(np.arange(6.0), np.array([0.0, 2, -1, 3, 1, 1]), 3)
+    >>> tb.tolist(), lo.tolist(), hi.tolist()
+    ([0.5, 2.5, 4.5], [0.0, -1.0, 1.0], [2.0, 3.0, 1.0])
+    """
+    t = np.asarray(t, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    n = t.size
+    n_bins = max(1, min(int(n_bins), n))
+    edges = np.linspace(0, n, n_bins + 1).astype(int)
+    edges = np.unique(edges)
+    lo = np.minimum.reduceat(y, edges[:-1], axis=-1)
+    hi = np.maximum.reduceat(y, edges[:-1], axis=-1)
+    tb = 0.5 * (t[edges[:-1]] + t[edges[1:] - 1])
+    return tb, lo, hi
+
+
+def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_bins=1500,
+                         detail=None):
+    """One sensor: the first `t_detail` seconds in full, the whole record as an envelope.
+
+    Parameters
+    ----------
+    signals : Signals
+    name : str
+        The sensor.
+    t_detail : float
+        End of the detailed window, s (e.g. the contact and a few periods of
+        the lowest excited mode).
+    shade : sequence of (float, float), optional
+        Intervals to shade in both panels (the contact episodes), s.
+    n_bins : int, optional
+        Bins of the min/max envelope of the whole record.
+    detail : Signals, optional
+        The same sensors sampled finer over the detailed window (the closed
+        form evaluates any times); default `signals` itself.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels: the detail (lines x green, y red, z blue) and the record's
+        min/max envelope per component (filled bands).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from modalsuper.sensors import Signals
+    >>> t = np.linspace(0.0, 100.0, 10001)
+    >>> s = Signals(t, np.sin(t)[None, None, :].repeat(3, 1), ("tail",), np.zeros((1, 3)),
+    ...             "velocity")
+    >>> fig = plot_signal_overview(s, "tail", t_detail=10.0, shade=[(0.0, 0.5)])
+    >>> [ax.get_xlabel() for ax in fig.axes]
+    ['time (s), first 10 s', 'time (s), whole record (min/max envelope)']
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not isinstance(signals, Signals):
+        raise TypeError(f"signals must be a modalsuper.sensors.Signals, "
+                        f"got {type(signals).__name__}")
+    if name not in signals.names:
+        raise KeyError(f"name: no sensor {name!r}; sensors: {list(signals.names)}")
+    t_detail = float(t_detail)
+    if not t_detail > signals.t[0]:
+        raise ValueError(f"t_detail must be after the first sample {signals.t[0]!r} s, "
+                         f"got {t_detail!r}")
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    a1, a2 = fig.subplots(2, 1)
+    y = signals[name]
+    d = signals if detail is None else detail
+    k = int(np.searchsorted(d.t, t_detail, side="right"))
+    _components(a1, d.t[:k], d[name][:, :k])
+    tb, lo, hi = envelope(signals.t, y, n_bins)
+    for c, l, h in zip(COMPONENTS, lo, hi):
+        a2.fill_between(tb, l, h, color=COMPONENT_COLORS[c], alpha=0.45, linewidth=0, label=c)
+    for ax in (a1, a2):
+        for t0, t1 in shade:
+            ax.axvspan(t0, t1, color="0.85", zorder=0)
+        ax.set_ylabel(f"{signals.quantity} ({signals.units})")
+        ax.grid(True, alpha=0.3)
+    a1.set_xlim(signals.t[0], t_detail)
+    a1.set_xlabel(f"time (s), first {t_detail:.3g} s")
+    a2.set_xlabel("time (s), whole record (min/max envelope)")
+    a1.set_title(f"sensor {name}: {signals.quantity}" + (" (contact shaded)" if shade else ""))
+    a1.legend(loc="upper right", title="component", fontsize="small")
     return fig
 
 

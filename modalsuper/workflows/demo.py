@@ -300,6 +300,9 @@ class VariantRun:
         First sample of the spectra.
     contact : ContactResult or None
         The collision (None with the prescribed pulse).
+    velocity_detail : Signals or None
+        The first seconds (the contact and four periods of the lowest mode)
+        at 20 samples per period of the fastest mode, for the figures.
     """
 
     summary: dict
@@ -315,6 +318,7 @@ class VariantRun:
     balance: object
     i_spectrum: int
     contact: object = None
+    velocity_detail: object = None
 
     def to_dict(self) -> dict:
         """The JSON-ready summary of the variant."""
@@ -403,6 +407,12 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     elas = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", rigid=False, **kw)
     t = full.t
     velocity, velocity_el = full.signals, elas.signals
+    # the first seconds finely sampled for the figures (20 samples per period of the
+    # fastest mode), straight from the closed form
+    t_det = min(pulse + 4.0 / basis.freq[0], float(t[-1]))
+    dt_det = 1.0 / (20.0 * basis.freq[-1])
+    detail = observe(basis, load, sset, 0.0, dt_det, int(t_det / dt_det) + 2, "velocity",
+                     **kw).signals
     tm["response"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -474,7 +484,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     return VariantRun(summary=jsonable(summary), body=body, model=model, basis=basis,
                       table=basis.table(model), t=t, velocity=velocity,
                       velocity_elastic=velocity_el, spec_freq=freq_s, spectrum=spectrum,
-                      balance=bal, i_spectrum=i0, contact=contact)
+                      balance=bal, i_spectrum=i0, contact=contact, velocity_detail=detail)
 
 
 def _impact(config, contact, load, pulse, r_end, model):
@@ -535,9 +545,15 @@ def _figures(runs, fig_dir):
             name = f"{v}_frequencies.png"
             plot.save_figure(plot.plot_frequency_table(r.basis.freq, n=100), fig_dir / name)
             files.append(name)
+            shade = [(e["t_start"], e["t_end"]) for e in s["impact"].get("episodes", [])] or \
+                [(0.0, s["impact"]["duration"])]
+            # the contact and four periods of the lowest elastic mode
+            t_detail = min(shade[-1][1] + 4.0 / r.basis.freq[0], float(r.t[-1]))
             for i, sn in enumerate(r.velocity.names):
                 name = f"{v}_{sn}_signal.png"
-                plot.save_figure(plot.plot_signals(r.velocity, sn), fig_dir / name)
+                plot.save_figure(plot.plot_signal_overview(
+                    r.velocity, sn, t_detail=t_detail, shade=shade, detail=r.velocity_detail),
+                    fig_dir / name)
                 files.append(name)
                 se = s["sensors"][sn]
                 name = f"{v}_{sn}_spectrum.png"
