@@ -185,7 +185,8 @@ ROTATION_ORTHO_TOL = 1e-9
 #: complementary modulus k' to 2 sqrt(k') / (1 + k')) come before
 #: `scipy.special.ellipj`. Measured against mpmath: ellipj alone has 2.5e-10
 #: (m1 = 1e-8) to 5.5e-7 (m1 = 1e-16) relative errors in cn and dn; with the
-#: steps at 0.5, 3e-15 at every m1 down to 1e-200.
+#: steps at 0.5, about K eps at every m1 (the steps with small k' double the cn,
+#: dn error: 2e-15 at m1 = 1e-16, 1.3e-14 at m1 = 1e-200 where K = 232).
 JACOBI_LANDEN_M1 = 0.5
 
 # -- moved from the stages' modules (each re-exports its names) -----------------------

@@ -1,0 +1,19 @@
+"""Floating frame: the rigid motion of a free body after the last load, in closed form.
+
+- `modalsuper.floating.rotation`: `TorqueFreeRotation`, the Euler–Poinsot
+  rotation R(t), omega(t) of a rigid body on which no torque acts, exact at any time.
+- `modalsuper.floating.elliptic`: Jacobi elliptic functions and the integral of
+  the third kind, accurate up to the separatrix (m -> 1), which it is built on.
+
+>>> import numpy as np
+>>> from modalsuper.floating import TorqueFreeRotation
+>>> R, omega = TorqueFreeRotation(np.diag([1.0, 2.0, 3.0]), [1.0, 0.1, 0.1]).at([0.0, 1.0])
+>>> bool(np.allclose(R[0], np.eye(3)))
+True
+"""
+
+from .elliptic import complete_pi, jacobi, jacobi_inverse, jacobi_pi, quarter_period
+from .rotation import TorqueFreeRotation
+
+__all__ = ["TorqueFreeRotation", "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi",
+           "quarter_period"]
