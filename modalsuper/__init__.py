@@ -29,6 +29,7 @@ from .loads import (HalfSine, Haversine, Hertz, Load, NodeSetForce, PatchTractio
                     ForceHistories, PiecewiseLinear, PointForce, Rectangle, Tabulated, Triangle,
                     WallImpact)
 from .contact import ContactResult, RigidWall, solve_contact
+from .floating import TorqueFreeRotation
 from .response import DirectResult, ModalResponse, Observation, integrate, modal_response, observe
 from .sensors import Sensor, SensorSet, Signals, paper_sensors
 from .spectra import amplitude_spectrum, identify, line_spectrum
@@ -49,6 +50,8 @@ __all__ = [
     "Haversine", "Triangle", "Tabulated", "PiecewiseLinear", "WallImpact", "ForceHistories",
     # contact
     "RigidWall", "solve_contact", "ContactResult",
+    # floating frame
+    "TorqueFreeRotation",
     # response
     "modal_response", "observe", "ModalResponse", "Observation", "integrate", "DirectResult",
     # sensors, spectra, conservation
