@@ -39,3 +39,22 @@ def test_overview_draws_the_detail_and_the_envelope():
         plot_signal_overview(s, "nose", t_detail=-1.0)
     with pytest.raises(KeyError, match="no sensor 'tail'"):
         plot_signal_overview(s, "tail", t_detail=1.0)
+
+
+def test_spectrum_overview_labels_clusters_once_and_marks_unmatched_peaks():
+    from modalsuper.report.plot import group_labels, plot_spectrum_overview
+
+    f = np.linspace(0.0, 20.0, 4001)
+    peaks = [1.0, 3.0, 3.02, 3.04, 3.06, 9.0, 15.0]
+    modes = [1, 14, 15, 16, 17, None, 30]
+    amp = sum(np.exp(-((f - p) / 0.01) ** 2) for p in peaks)
+    fig = plot_spectrum_overview(f, amp, peaks_hz=peaks, matched_modes=modes, f_max=20.0,
+                                 f_zoom=5.0, label_gap=0.025)
+    full, zoom = fig.axes
+    assert [t.get_text() for t in full.texts] == ["mode 1", "modes 14-17", "?", "mode 30"]
+    assert [t.get_text() for t in zoom.texts] == ["mode 1", "modes 14-17"]
+    assert zoom.get_xlim() == (0.0, 5.0)
+    unmatched = [ln for ln in full.lines if ln.get_gid() == "unmatched"]
+    assert len(unmatched) == 1 and list(unmatched[0].get_xdata()) == [9.0]
+    # clusters: neighbours closer than the gap, chained
+    assert [idx for _, idx, _ in group_labels(peaks, modes, 0.5)] == [[0], [1, 2, 3, 4], [5], [6]]

@@ -56,6 +56,8 @@ __all__ = [
     "plot_frequency_table",
     "plot_conservation",
     "plot_contact",
+    "plot_spectrum_overview",
+    "group_labels",
     "save_figure",
 ]
 
@@ -285,8 +287,55 @@ def _mode_label(m, name):
     raise ValueError(f"{name} must hold integer mode numbers or None, got {m!r}")
 
 
+def group_labels(peaks_hz, matched_modes, min_gap_hz):
+    """One label per cluster of peaks closer than `min_gap_hz`: ``"modes 14-21"``.
+
+    Parameters
+    ----------
+    peaks_hz : array_like, shape (n,)
+        Peak frequencies, Hz, ascending.
+    matched_modes : sequence, length n
+        Mode number per peak, 0 or None when unmatched.
+    min_gap_hz : float
+        Peaks closer than this (to their neighbour) share one label, Hz.
+
+    Returns
+    -------
+    list of (float, list of int, str)
+        Per cluster: the frequency of its first peak, the indices of its
+        peaks, and the label (``"mode 7"``, ``"modes 14-21"``, ``"modes 3, 5"``,
+        with ``"+?"`` when some of its peaks are unmatched, ``"?"`` when all are).
+
+    Examples
+    --------
+    >>> [lab for _, _, lab in group_labels([1.0, 3.0, 3.05, 3.1, 5.0], [7, 14, 15, None, 0], 0.1)]
+    ['mode 7', 'modes 14-15 +?', '?']
+    """
+    f = np.asarray(peaks_hz, dtype=np.float64)
+    modes = [None if (m is None or int(m) <= 0) else int(m) for m in matched_modes]
+    out, start = [], 0
+    for k in range(1, f.size + 1):
+        if k == f.size or f[k] - f[k - 1] >= min_gap_hz:
+            idx = list(range(start, k))
+            ms = sorted({modes[i] for i in idx if modes[i] is not None})
+            unknown = any(modes[i] is None for i in idx)
+            if not ms:
+                lab = "?"
+            elif len(ms) == 1:
+                lab = f"mode {ms[0]}"
+            elif ms == list(range(ms[0], ms[-1] + 1)):
+                lab = f"modes {ms[0]}-{ms[-1]}"
+            else:
+                lab = "modes " + ", ".join(map(str, ms))
+            if unknown and ms:
+                lab += " +?"
+            out.append((float(f[start]), idx, lab))
+            start = k
+    return out
+
+
 def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title=None,
-                  units="m/s", ax=None):
+                  units="m/s", ax=None, label_gap=None):
     """An amplitude spectrum with its peaks marked and labelled with their modes.
 
     Parameters
@@ -315,13 +364,18 @@ def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title
         sensors).
     ax : matplotlib.axes.Axes, optional
         Draw here; default a new figure.
+    label_gap : float, optional
+        Fraction of the shown frequency range: peaks closer than that share
+        one label (`group_labels`), so labels do not overlap. Default: one
+        label per peak.
 
     Returns
     -------
     matplotlib.figure.Figure
         The spectrum line(s), one marker line of the shown peaks (gid
-        ``"peaks"``) and one text per labelled peak, in the order of
-        `peaks_hz`.
+        ``"peaks"``), hollow grey markers over the unmatched ones (gid
+        ``"unmatched"``), and one text per labelled peak (or cluster), in
+        the order of `peaks_hz`.
 
     Raises
     ------
@@ -369,11 +423,27 @@ def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title
         pa = np.interp(peaks, freq, env)
         ax.plot(peaks[shown], pa[shown], linestyle="none", marker="v", color="black",
                 markersize=5, gid="peaks", label="peaks")
-        for f, a, lab, keep in zip(peaks, pa, labels, shown):
-            if keep:
-                ax.annotate(lab, (f, a), xytext=(0, 6), textcoords="offset points",
+        unm = shown & np.array([lab == "?" for lab in labels] if labels else
+                               [False] * peaks.size)
+        if unm.any():
+            ax.plot(peaks[unm], pa[unm], linestyle="none", marker="v", markersize=6,
+                    markerfacecolor="white", markeredgecolor="0.45", gid="unmatched",
+                    label="unmatched peaks")
+        if labels and label_gap is not None:
+            span = (f_max if f_max is not None else freq[-1]) - max(freq[0], 0.0)
+            sel = np.flatnonzero(shown)
+            for f0, idx, lab in group_labels(peaks[sel], [modes[i] for i in sel],
+                                             float(label_gap) * span):
+                top = float(pa[sel][idx].max())
+                ax.annotate(lab, (f0, top), xytext=(0, 6), textcoords="offset points",
                             ha="center", va="bottom", fontsize=7, rotation=90,
                             color="black" if lab != "?" else "0.4")
+        else:
+            for f, a, lab, keep in zip(peaks, pa, labels, shown):
+                if keep:
+                    ax.annotate(lab, (f, a), xytext=(0, 6), textcoords="offset points",
+                                ha="center", va="bottom", fontsize=7, rotation=90,
+                                color="black" if lab != "?" else "0.4")
     if f_max is not None:
         ax.set_xlim(0.0, f_max)
         vis = freq <= f_max
@@ -540,6 +610,55 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
 
 
 # -- saving -----------------------------------------------------------------------
+def plot_spectrum_overview(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None,
+                           f_zoom=None, title=None, units="m/s", label_gap=0.025):
+    """Full and zoomed low-frequency spectrum, one label per cluster of peaks.
+
+    Parameters
+    ----------
+    freq, amp, peaks_hz, matched_modes, units
+        As in `plot_spectrum`.
+    f_max : float, optional
+        End of the full view, Hz (e.g. the Nyquist frequency).
+    f_zoom : float, optional
+        End of the zoomed view, Hz (the paper's Figs. 10, 13, 16); default a
+        quarter of the full view.
+    title : str, optional
+    label_gap : float, optional
+        Peaks closer than this fraction of each panel's range share a label.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels, each as `plot_spectrum` draws it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = np.linspace(0.0, 10.0, 1001)
+    >>> a = np.exp(-((f - 1.0) / 0.02) ** 2) + np.exp(-((f - 1.05) / 0.02) ** 2)
+    >>> fig = plot_spectrum_overview(f, a, peaks_hz=[1.0, 1.05], matched_modes=[3, 4])
+    >>> [t.get_text() for t in fig.axes[0].texts]
+    ['modes 3-4']
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    freq = np.asarray(freq, dtype=np.float64)
+    f_full = float(freq[-1]) if f_max is None else float(f_max)
+    f_zoom = 0.25 * f_full if f_zoom is None else float(f_zoom)
+    fig = Figure(figsize=(7.5, 6.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    a1, a2 = fig.subplots(2, 1)
+    for ax, fm, sub_title in ((a1, f_full, title), (a2, f_zoom, "low frequencies")):
+        plot_spectrum(freq, amp, peaks_hz=peaks_hz, matched_modes=matched_modes, f_max=fm,
+                      title=sub_title, units=units, ax=ax, label_gap=label_gap)
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, 1.25 * hi)            # room for the rotated labels
+    a2.get_legend().remove()                  # one legend, above
+    return fig
+
+
 def plot_contact(t, force, t_energy, energies, *, title=None):
     """The contact force and the energy split over the contact, in two panels.
 

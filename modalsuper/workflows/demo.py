@@ -557,9 +557,11 @@ def _figures(runs, fig_dir):
                 files.append(name)
                 se = s["sensors"][sn]
                 name = f"{v}_{sn}_spectrum.png"
-                plot.save_figure(plot.plot_spectrum(
+                plot.save_figure(plot.plot_spectrum_overview(
                     r.spec_freq, r.spectrum[i], peaks_hz=se["peaks_hz"],
                     matched_modes=se["matched_modes"], f_max=s["record"]["nyquist_hz"],
+                    f_zoom=min(1.5 * r.basis.freq[min(9, r.basis.n_modes - 1)],
+                               s["record"]["nyquist_hz"]),
                     title=f"{v}: {sn}"), fig_dir / name)
                 files.append(name)
             b = r.balance
