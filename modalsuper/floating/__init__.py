@@ -2,6 +2,9 @@
 
 - `modalsuper.floating.rotation`: `TorqueFreeRotation`, the Euler–Poinsot
   rotation R(t), omega(t) of a rigid body on which no torque acts, exact at any time.
+- `modalsuper.floating.response`: `floating_response`, the floating-frame
+  response after the last load (`FloatingResponse`: c(t), R(t) and the
+  body-frame elastic modes combined, conservation, coupling estimates).
 - `modalsuper.floating.elliptic`: Jacobi elliptic functions and the integral of
   the third kind, accurate up to the separatrix (m -> 1), which it is built on.
 
@@ -13,7 +16,8 @@ True
 """
 
 from .elliptic import complete_pi, jacobi, jacobi_inverse, jacobi_pi, quarter_period
+from .response import FloatingResponse, floating_response, rotation_from_vector
 from .rotation import TorqueFreeRotation
 
-__all__ = ["TorqueFreeRotation", "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi",
+__all__ = ["TorqueFreeRotation", "FloatingResponse", "floating_response", "rotation_from_vector", "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi",
            "quarter_period"]
