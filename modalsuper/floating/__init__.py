@@ -19,5 +19,5 @@ from .elliptic import complete_pi, jacobi, jacobi_inverse, jacobi_pi, quarter_pe
 from .response import FloatingResponse, floating_response, rotation_from_vector
 from .rotation import TorqueFreeRotation
 
-__all__ = ["TorqueFreeRotation", "FloatingResponse", "floating_response", "rotation_from_vector", "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi",
-           "quarter_period"]
+__all__ = ["TorqueFreeRotation", "FloatingResponse", "floating_response", "rotation_from_vector",
+           "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi", "quarter_period"]
