@@ -29,7 +29,7 @@ from .loads import (HalfSine, Haversine, Hertz, Load, NodeSetForce, PatchTractio
                     ForceHistories, PiecewiseLinear, PointForce, Rectangle, Tabulated, Triangle,
                     WallImpact)
 from .contact import ContactResult, RigidWall, solve_contact
-from .floating import TorqueFreeRotation
+from .floating import FloatingResponse, TorqueFreeRotation, floating_response
 from .response import DirectResult, ModalResponse, Observation, integrate, modal_response, observe
 from .sensors import Sensor, SensorSet, Signals, paper_sensors
 from .spectra import amplitude_spectrum, identify, line_spectrum
@@ -51,7 +51,7 @@ __all__ = [
     # contact
     "RigidWall", "solve_contact", "ContactResult",
     # floating frame
-    "TorqueFreeRotation",
+    "TorqueFreeRotation", "floating_response", "FloatingResponse",
     # response
     "modal_response", "observe", "ModalResponse", "Observation", "integrate", "DirectResult",
     # sensors, spectra, conservation

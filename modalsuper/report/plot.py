@@ -69,16 +69,32 @@ _FORMATS = {".png": "png", ".svg": "svg"}
 
 
 # -- helpers ----------------------------------------------------------------------
+def _figure(figsize, n_rows=1):
+    """A new Agg-backed figure with `n_rows` stacked axes and fixed margins.
+
+    Fixed margins instead of matplotlib's constrained layout: the layout
+    engine took 0.12 s of the 0.3 s a two-panel figure costs to save, which
+    over the demo's 30 figures was the largest part of writing them.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    w, h = figsize
+    axes_h = (h - 0.95 - 0.75 * (n_rows - 1)) / n_rows     # inches per panel
+    fig.subplots_adjust(left=1.0 / w, right=1 - 0.2 / w, bottom=0.55 / h, top=1 - 0.4 / h,
+                        hspace=0.75 / axes_h)
+    axes = fig.subplots(n_rows, 1, squeeze=False)[:, 0]
+    return fig, list(axes)
+
+
 def _new_axes(ax, figsize):
     """`ax` and its figure, or a new Agg-backed figure with one axes."""
     if ax is not None:
         return _check_ax(ax, "ax").figure, ax
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig, fig.add_subplot()
+    fig, (ax,) = _figure(figsize)
+    return fig, ax
 
 
 def _check_ax(ax, name):
@@ -239,9 +255,6 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
     >>> [ax.get_xlabel() for ax in fig.axes]
     ['time (s), first 10 s', 'time (s), whole record (min/max envelope)']
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     if not isinstance(signals, Signals):
         raise TypeError(f"signals must be a modalsuper.sensors.Signals, "
                         f"got {type(signals).__name__}")
@@ -251,9 +264,7 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
     if not t_detail > signals.t[0]:
         raise ValueError(f"t_detail must be after the first sample {signals.t[0]!r} s, "
                          f"got {t_detail!r}")
-    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    a1, a2 = fig.subplots(2, 1)
+    fig, (a1, a2) = _figure((7.5, 5.0), 2)
     y = signals[name]
     d = signals if detail is None else detail
     k = int(np.searchsorted(d.t, t_detail, side="right"))
@@ -576,12 +587,9 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
     n_panels = 1 + len(data)
 
     if ax is None:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(7.0, 2.2 * n_panels + 0.4), layout="constrained")
-        FigureCanvasAgg(fig)
-        axes = list(np.atleast_1d(fig.subplots(n_panels, 1, sharex=True)))
+        fig, axes = _figure((7.0, 2.2 * n_panels + 0.4), n_panels)
+        for a in axes[1:]:
+            a.sharex(axes[0])
     else:
         axes = [ax] if not isinstance(ax, (list, tuple, np.ndarray)) else list(np.ravel(ax))
         if len(axes) != n_panels:
@@ -641,15 +649,10 @@ def plot_spectrum_overview(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=No
     >>> [t.get_text() for t in fig.axes[0].texts]
     ['modes 3-4']
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     freq = np.asarray(freq, dtype=np.float64)
     f_full = float(freq[-1]) if f_max is None else float(f_max)
     f_zoom = 0.25 * f_full if f_zoom is None else float(f_zoom)
-    fig = Figure(figsize=(7.5, 6.0), layout="constrained")
-    FigureCanvasAgg(fig)
-    a1, a2 = fig.subplots(2, 1)
+    fig, (a1, a2) = _figure((7.5, 6.0), 2)
     for ax, fm, sub_title in ((a1, f_full, title), (a2, f_zoom, "low frequencies")):
         plot_spectrum(freq, amp, peaks_hz=peaks_hz, matched_modes=matched_modes, f_max=fm,
                       title=sub_title, units=units, ax=ax, label_gap=label_gap)
@@ -687,15 +690,11 @@ def plot_contact(t, force, t_energy, energies, *, title=None):
     >>> [ax.get_ylabel() for ax in fig.axes]
     ['force (N)', 'energy (J)']
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     t, force, te = (np.asarray(a, dtype=np.float64) for a in (t, force, t_energy))
     if t.shape != force.shape or t.ndim != 1:
         raise ValueError(f"t and force must be 1-D of one shape, got {t.shape} and {force.shape}")
-    fig = Figure(figsize=(7.0, 4.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    a1, a2 = fig.subplots(2, 1, sharex=True)
+    fig, (a1, a2) = _figure((7.0, 4.6), 2)
+    a1.sharex(a2)
     a1.plot(t, force, color="black", lw=1.0)
     a1.set_ylabel("force (N)")
     total = np.zeros_like(te)

@@ -531,57 +531,63 @@ def _write_h5(runs, path):
     return write_h5(path, fill)
 
 
+def _figure_tasks(runs, plot):
+    """(file name, builder, args, kwargs) of every demo figure."""
+    tasks = []
+    for v, r in runs.items():
+        s = r.summary
+        tasks.append((f"{v}_frequencies.png", plot.plot_frequency_table, (r.basis.freq,),
+                      dict(n=100)))
+        shade = [(e["t_start"], e["t_end"]) for e in s["impact"].get("episodes", [])] or \
+            [(0.0, s["impact"]["duration"])]
+        # the contact and four periods of the lowest elastic mode
+        t_detail = min(shade[-1][1] + 4.0 / r.basis.freq[0], float(r.t[-1]))
+        f_zoom = min(1.5 * r.basis.freq[min(9, r.basis.n_modes - 1)], s["record"]["nyquist_hz"])
+        for i, sn in enumerate(r.velocity.names):
+            tasks.append((f"{v}_{sn}_signal.png", plot.plot_signal_overview, (r.velocity, sn),
+                          dict(t_detail=t_detail, shade=shade, detail=r.velocity_detail)))
+            se = s["sensors"][sn]
+            tasks.append((f"{v}_{sn}_spectrum.png", plot.plot_spectrum_overview,
+                          (r.spec_freq, r.spectrum[i]),
+                          dict(peaks_hz=se["peaks_hz"], matched_modes=se["matched_modes"],
+                               f_max=s["record"]["nyquist_hz"], f_zoom=f_zoom,
+                               title=f"{v}: {sn}")))
+        b = r.balance
+        tasks.append((f"{v}_conservation.png", plot.plot_conservation,
+                      (b.t, b.energy, b.momentum[:3], b.momentum[3:]),
+                      dict(pulse=(b.t_start, b.t_end))))
+        c = r.contact
+        if c is not None:
+            eh = c.energy_history
+            tasks.append((f"{v}_contact.png", plot.plot_contact,
+                          (c.t, c.total_force, eh["t"],
+                           {k: eh[k] for k in ("rigid_translation", "rigid_rotation",
+                                               "elastic")}),
+                          dict(title=f"{v}: contact with the wall")))
+    return tasks
+
+
 def _figures(runs, fig_dir):
-    """Figures through `modalsuper.report.plot` when it imports and works; (files, note)."""
+    """Figures through `modalsuper.report.plot` when it imports and works; (files, note).
+
+    Drawn one after the other: a pool of two forked processes was slower on
+    this 2-core machine under load (16.8 s against 11.5 s for the 30 figures).
+    """
     try:
         from ..report import plot
     except Exception as exc:  # noqa: BLE001 - optional, written concurrently
         return [], f"modalsuper.report.plot is not available ({type(exc).__name__}: {exc})"
-    files = []
-    try:
-        fig_dir.mkdir(parents=True, exist_ok=True)
-        for v, r in runs.items():
-            s = r.summary
-            name = f"{v}_frequencies.png"
-            plot.save_figure(plot.plot_frequency_table(r.basis.freq, n=100), fig_dir / name)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    files, errors = [], []
+    for name, build, args, kwargs in _figure_tasks(runs, plot):
+        try:
+            plot.save_figure(build(*args, **kwargs), fig_dir / name)
             files.append(name)
-            shade = [(e["t_start"], e["t_end"]) for e in s["impact"].get("episodes", [])] or \
-                [(0.0, s["impact"]["duration"])]
-            # the contact and four periods of the lowest elastic mode
-            t_detail = min(shade[-1][1] + 4.0 / r.basis.freq[0], float(r.t[-1]))
-            for i, sn in enumerate(r.velocity.names):
-                name = f"{v}_{sn}_signal.png"
-                plot.save_figure(plot.plot_signal_overview(
-                    r.velocity, sn, t_detail=t_detail, shade=shade, detail=r.velocity_detail),
-                    fig_dir / name)
-                files.append(name)
-                se = s["sensors"][sn]
-                name = f"{v}_{sn}_spectrum.png"
-                plot.save_figure(plot.plot_spectrum_overview(
-                    r.spec_freq, r.spectrum[i], peaks_hz=se["peaks_hz"],
-                    matched_modes=se["matched_modes"], f_max=s["record"]["nyquist_hz"],
-                    f_zoom=min(1.5 * r.basis.freq[min(9, r.basis.n_modes - 1)],
-                               s["record"]["nyquist_hz"]),
-                    title=f"{v}: {sn}"), fig_dir / name)
-                files.append(name)
-            b = r.balance
-            name = f"{v}_conservation.png"
-            plot.save_figure(plot.plot_conservation(b.t, b.energy, b.momentum[:3],
-                                                    b.momentum[3:], pulse=(b.t_start, b.t_end)),
-                             fig_dir / name)
-            files.append(name)
-            c = r.contact
-            if c is not None:
-                name = f"{v}_contact.png"
-                eh = c.energy_history
-                plot.save_figure(plot.plot_contact(
-                    c.t, c.total_force, eh["t"], {k: eh[k] for k in (
-                        "rigid_translation", "rigid_rotation", "elastic")},
-                    title=f"{v}: contact with the wall"), fig_dir / name)
-                files.append(name)
-    except Exception as exc:  # noqa: BLE001
-        return files, f"modalsuper.report.plot failed ({type(exc).__name__}: {exc}); figures incomplete"
-    return files, None
+        except Exception as exc:  # noqa: BLE001 - reported in the summary, not fatal
+            errors.append(f"{name}: {type(exc).__name__}: {exc}")
+    note = None if not errors else ("modalsuper.report.plot failed on " + "; ".join(errors)
+                                    + "; figures incomplete")
+    return files, note
 
 
 def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) -> dict:
@@ -614,8 +620,11 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
         tv = runs[v].summary["timings_s"]
         tv["export"] = time.perf_counter() - ts
         tv["total"] = tv["total"] + tv["export"]
+    t1 = time.perf_counter()
     _write_h5(runs, out / "results.h5")
+    t2 = time.perf_counter()
     fig_files, fig_note = _figures(runs, out / "figures") if figures else ([], "disabled")
+    t3 = time.perf_counter()
     c = runs["constrained"]
     summary = dict(
         mesh=c.summary["mesh"],
@@ -632,6 +641,7 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     )
     tables = {v: runs[v].table for v in VARIANTS}
     summary["timings_s"]["write"] = time.perf_counter() - t0
+    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_figures=t3 - t2)
     summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
                                          for v in VARIANTS) + summary["timings_s"]["write"])
     summary = jsonable(summary)
