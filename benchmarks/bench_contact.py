@@ -34,7 +34,7 @@ def _model(variant, h):
     if variant == "constrained":
         body = ms.horse(h=h, order=2, insert=ms.DEFAULT_INSERT_BOX)
         return ms.FEModel.from_body(body, ms.Material(E=1e6, nu=0.3, rho=1000.0),
-                                    constraints=ms.RigidInsert("insert", free=("x",)))
+                                    constraint=ms.RigidInsert("insert", free=("x",)))
     return ms.FEModel.from_body(ms.horse(h=h, order=2), ms.Material(E=1e6, nu=0.3, rho=1000.0))
 
 

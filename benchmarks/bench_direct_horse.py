@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     print(machine(), flush=True)
     body = horse(h=0.15, order=2, insert=DEFAULT_INSERT_BOX)
     model = FEModel.from_body(body, Material(1e6, 0.3, 1000.0),
-                              constraints=RigidInsert("insert", free=("x",)))
+                              constraint=RigidInsert("insert", free=("x",)))
     load, v0 = WallImpact(speed=0.1).build(model)
     C = SensorSet.from_body(body, paper_sensors()).C
     dt_out = 1.0 / args.fs

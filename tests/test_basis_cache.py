@@ -50,8 +50,8 @@ def _files(d):
 
 
 def test_second_call_reads_the_same_basis(tmp_path, model):
-    a = get_basis(model, n_modes=6, cache_dir_path=tmp_path)
-    b = get_basis(model, n_modes=6, cache_dir_path=tmp_path)
+    a = get_basis(model, n_modes=6, cache_dir=tmp_path)
+    b = get_basis(model, n_modes=6, cache_dir=tmp_path)
     assert not a.info["cache_hit"] and b.info["cache_hit"]
     np.testing.assert_array_equal(a.omega, b.omega)
     np.testing.assert_array_equal(a.phi, b.phi)
@@ -64,10 +64,10 @@ def test_second_call_reads_the_same_basis(tmp_path, model):
 
 def test_free_and_constrained_model_of_one_mesh_share_a_cache_dir(tmp_path):
     free = FEModel.from_body(BODY, MAT)
-    held = FEModel.from_body(BODY, MAT, constraints=RigidInsert("middle", free=("x",)))
+    held = FEModel.from_body(BODY, MAT, constraint=RigidInsert("middle", free=("x",)))
     for _ in range(2):  # the second round reads both from the one directory
-        bf = get_basis(free, n_modes=6, cache_dir_path=tmp_path)
-        bc = get_basis(held, n_modes=6, cache_dir_path=tmp_path)
+        bf = get_basis(free, n_modes=6, cache_dir=tmp_path)
+        bc = get_basis(held, n_modes=6, cache_dir=tmp_path)
         assert (bf.n_rigid, bc.n_rigid) == (6, 1)
         assert bf.rigid_labels == ("x", "y", "z", "rx", "ry", "rz") and bc.rigid_labels == ("x",)
         assert bf.info["cache_hit"] == bc.info["cache_hit"]
@@ -124,7 +124,7 @@ def _variant(change):
         kw = dict(n_modes=6, shift_hz=2.0)
     elif change != "nothing":
         raise AssertionError(change)
-    return FEModel.from_body(body, mats, constraints=cons), kw
+    return FEModel.from_body(body, mats, constraint=cons), kw
 
 
 #: Changes that must give another key, each against the reference case or the one named.
@@ -182,8 +182,8 @@ def test_insert_cells_change_the_basis_the_key_guards(tmp_path):
     """The bug the key must prevent: two inserts with one name and one reference, other cells."""
     m1, kw = _variant("insert")
     m2, _ = _variant("insert cells")
-    b1 = get_basis(m1, cache_dir_path=tmp_path, **kw)
-    b2 = get_basis(m2, cache_dir_path=tmp_path, **kw)
+    b1 = get_basis(m1, cache_dir=tmp_path, **kw)
+    b2 = get_basis(m2, cache_dir=tmp_path, **kw)
     assert not b2.info["cache_hit"]
     assert np.abs(b2.omega / b1.omega - 1).max() > 1e-3
 
@@ -231,7 +231,7 @@ DAMAGE = {
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", *DAMAGE])
 def test_damaged_file_warns_and_recomputes(tmp_path, model, damage):
-    good = get_basis(model, n_modes=6, cache_dir_path=tmp_path)
+    good = get_basis(model, n_modes=6, cache_dir=tmp_path)
     (path,) = _files(tmp_path)
     if damage == "truncate":
         data = path.read_bytes()
@@ -242,18 +242,18 @@ def test_damaged_file_warns_and_recomputes(tmp_path, model, damage):
         with h5py.File(path, "r+") as f:
             DAMAGE[damage](f)
     with pytest.warns(CacheWarning, match="unusable"):
-        again = get_basis(model, n_modes=6, cache_dir_path=tmp_path)
+        again = get_basis(model, n_modes=6, cache_dir=tmp_path)
     assert not again.info["cache_hit"]
     np.testing.assert_allclose(again.omega, good.omega, rtol=1e-12)
     assert again.rigid_labels == good.rigid_labels
     # the recomputed basis replaced the damaged file
-    hit = get_basis(model, n_modes=6, cache_dir_path=tmp_path)
+    hit = get_basis(model, n_modes=6, cache_dir=tmp_path)
     assert hit.info["cache_hit"] and hit.rigid_labels == good.rigid_labels
 
 
 def test_the_checksum_covers_the_metadata(tmp_path, model):
     """Rewriting a stored attribute with the checksum left alone is detected (not only arrays)."""
-    get_basis(model, n_modes=6, cache_dir_path=tmp_path)
+    get_basis(model, n_modes=6, cache_dir=tmp_path)
     (path,) = _files(tmp_path)
     key = path.stem
     basis_cache.load_basis(path, key)  # the intact file reads

@@ -43,7 +43,7 @@ def free():
 def constrained():
     body = _body()
     body = body.with_regions(insert=cells_in_box(body, (0.3, 0.1, 0.0), (0.7, 0.3, 0.15)))
-    model = FEModel.from_body(body, MAT, constraints=RigidInsert(free=("x",)))
+    model = FEModel.from_body(body, MAT, constraint=RigidInsert(free=("x",)))
     return model, ModalBasis.compute(model, n_modes=N_MODES)
 
 

@@ -38,7 +38,7 @@ def _insert_motion(model, u):
 
 @pytest.mark.parametrize("free", [("x",), ("x", "rz"), ("y", "rx", "z"), MOTIONS])
 def test_T_maps_q_to_rigid_insert_motion(free):
-    model = FEModel.from_body(BODY, MAT, constraints=RigidInsert(free=free))
+    model = FEModel.from_body(BODY, MAT, constraint=RigidInsert(free=free))
     nodes = model.constraint.nodes(BODY)
     n_el = model.n_dofs - 3 * nodes.size
     assert model.T.shape == (model.n_dofs, n_el + len(free)) == (model.n_dofs, model.n_q)
@@ -58,7 +58,7 @@ def test_T_maps_q_to_rigid_insert_motion(free):
 
 
 def test_x_only_block_reduced_null_space_and_mass():
-    model = FEModel.from_body(BODY, {"insert": BLOCK, "flesh": MAT}, constraints=RigidInsert())
+    model = FEModel.from_body(BODY, {"insert": BLOCK, "flesh": MAT}, constraint=RigidInsert())
     K_r, M_r = model.reduced()
     assert abs(K_r - K_r.T).max() == 0 and abs(M_r - M_r.T).max() == 0
     ev = np.linalg.eigvalsh(K_r.toarray())
@@ -80,7 +80,7 @@ def test_x_only_block_reduced_null_space_and_mass():
 
 @pytest.mark.parametrize("free, dim", [(("rx",), 1), (("y", "rz"), 2), (MOTIONS, 6)])
 def test_null_space_dimension_equals_free_motions(free, dim):
-    model = FEModel.from_body(BODY, MAT, constraints=RigidInsert(free=free, reference=(0.4, 0.5, 0.3)))
+    model = FEModel.from_body(BODY, MAT, constraint=RigidInsert(free=free, reference=(0.4, 0.5, 0.3)))
     K_r, _ = model.reduced()
     ev = np.linalg.eigvalsh(K_r.toarray())
     assert int(np.sum(ev < 1e-10 * ev.max())) == dim
@@ -97,7 +97,7 @@ def test_null_space_dimension_equals_free_motions(free, dim):
 
 def test_p2_x_only_block():
     body = _body(order=2, n=(4, 2, 2))
-    model = FEModel.from_body(body, MAT, constraints=RigidInsert(free="x"))
+    model = FEModel.from_body(body, MAT, constraint=RigidInsert(free="x"))
     K_r, M_r = model.reduced()
     ev = np.linalg.eigvalsh(K_r.toarray())
     assert int(np.sum(ev < 1e-10 * ev.max())) == 1
@@ -110,11 +110,11 @@ def test_default_reference_is_region_centre_of_mass():
                              other=cells_in_box(BODY, (L / 2, 0, 0), (L, B, C)))
     # a block in the lower half of x, one density
     ins = RigidInsert(region="half", free=("x",))
-    model = FEModel.from_body(body, MAT, constraints=ins)
+    model = FEModel.from_body(body, MAT, constraint=ins)
     np.testing.assert_allclose(model.constraint.reference, [L / 4, B / 2, C / 2], rtol=1e-13)
     assert ins.reference is None  # the given value is untouched
     given = RigidInsert(region="half", reference=(0.1, 0.2, 0.3))
-    assert FEModel.from_body(body, MAT, constraints=given).constraint.reference == (0.1, 0.2, 0.3)
+    assert FEModel.from_body(body, MAT, constraint=given).constraint.reference == (0.1, 0.2, 0.3)
 
 
 def test_validation_errors():
@@ -129,12 +129,12 @@ def test_validation_errors():
     with pytest.raises(TypeError, match="region must be a non-empty string"):
         RigidInsert(region="")
     with pytest.raises(KeyError, match="'block' is not a region of the body; known regions"):
-        FEModel.from_body(BODY, MAT, constraints=RigidInsert(region="block"))
+        FEModel.from_body(BODY, MAT, constraint=RigidInsert(region="block"))
     empty = BODY.with_regions(nothing=np.array([], dtype=int))
     with pytest.raises(ValueError, match="'nothing' has no cells"):
-        FEModel.from_body(empty, MAT, constraints=RigidInsert(region="nothing"))
+        FEModel.from_body(empty, MAT, constraint=RigidInsert(region="nothing"))
     everything = BODY.with_regions(all=np.arange(BODY.n_cells))
     with pytest.raises(ValueError, match="holds every node"):
-        FEModel.from_body(everything, MAT, constraints=RigidInsert(region="all"))
-    with pytest.raises(TypeError, match="constraints must be a RigidInsert"):
-        FEModel.from_body(BODY, MAT, constraints="insert")
+        FEModel.from_body(everything, MAT, constraint=RigidInsert(region="all"))
+    with pytest.raises(TypeError, match="constraint must be a RigidInsert"):
+        FEModel.from_body(BODY, MAT, constraint="insert")

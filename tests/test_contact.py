@@ -92,7 +92,7 @@ def test_contact_flexibility_is_the_elastic_spectral_sum(constrained):
         ins = cells_in_box(body, (0.2, 0.1, 0.05), (0.4, 0.2, 0.15))
         body = body.with_regions(insert=ins, flesh=np.setdiff1d(np.arange(body.n_cells), ins))
         model = FEModel.from_body(body, Material(E=E, nu=0.3, rho=RHO),
-                                  constraints=RigidInsert(free=("x",)))
+                                  constraint=RigidInsert(free=("x",)))
     else:
         model = FEModel.from_body(body, Material(E=E, nu=0.3, rho=RHO))
     nodes = np.flatnonzero(np.isclose(body.points[:, 0], 0.0))
@@ -185,16 +185,16 @@ def test_flexibility_cache_is_read_and_keyed_by_the_directions(rod, tmp_path, mo
     nodes = np.flatnonzero(np.isclose(model.body.points[:, 0], 0.0))
     B = np.zeros((model.n_dofs, nodes.size))
     B[3 * nodes, np.arange(nodes.size)] = 1.0
-    G1 = fl.contact_flexibility(model, B, cache=True, cache_dir_path=tmp_path)
+    G1 = fl.contact_flexibility(model, B, cache=True, cache_dir=tmp_path)
     assert len(list((tmp_path / "contact").glob("*.npy"))) == 1
 
     def boom(*a, **k):
         raise AssertionError("recomputed despite the cache")
     monkeypatch.setattr(fl, "_compute", boom)
     np.testing.assert_array_equal(fl.contact_flexibility(model, B, cache=True,
-                                                         cache_dir_path=tmp_path), G1)
+                                                         cache_dir=tmp_path), G1)
     with pytest.raises(AssertionError, match="recomputed"):   # other directions: other key
-        fl.contact_flexibility(model, 2.0 * B, cache=True, cache_dir_path=tmp_path)
+        fl.contact_flexibility(model, 2.0 * B, cache=True, cache_dir=tmp_path)
 
 
 def test_box_with_a_rigid_insert_bounces_without_work():
@@ -203,7 +203,7 @@ def test_box_with_a_rigid_insert_bounces_without_work():
     ins = cells_in_box(body, (0.3, 0.05, 0.05), (0.5, 0.15, 0.15))
     body = body.with_regions(insert=ins, flesh=np.setdiff1d(np.arange(body.n_cells), ins))
     model = FEModel.from_body(body, Material(E=E, nu=0.3, rho=RHO),
-                              constraints=RigidInsert(free=("x",)))
+                              constraint=RigidInsert(free=("x",)))
     basis = ModalBasis.compute(model, n_modes=30)
     res = solve_contact(basis, RigidWall(V), model, cache=False)
     assert basis.n_rigid == 1
@@ -242,7 +242,7 @@ def test_unknown_node_set_and_unstable_step_and_blocked_direction(rod):
     ins = cells_in_box(body, (0.2, 0.1, 0.05), (0.4, 0.2, 0.15))
     body = body.with_regions(insert=ins, flesh=np.setdiff1d(np.arange(body.n_cells), ins))
     cm = FEModel.from_body(body, Material(E=E, nu=0.3, rho=RHO),
-                           constraints=RigidInsert(free=("x",)))
+                           constraint=RigidInsert(free=("x",)))
     cb = ModalBasis.compute(cm, n_modes=5)
     with pytest.raises(ContactError, match="not a free rigid motion"):
         solve_contact(cb, RigidWall(V, normal=(0, 0, 1)), cm)

@@ -368,7 +368,7 @@ def blocked():
     body = body.with_node_sets(wall_patch=np.flatnonzero(body.points[:, 0] == 0.0))
     block = Material(E=1e7, nu=0.3, rho=3000.0)
     return FEModel.from_body(body, {"insert": block, "flesh": MAT},
-                             constraints=RigidInsert(free=("x",)))
+                             constraint=RigidInsert(free=("x",)))
 
 
 def test_constrained_newmark_matches_the_constrained_closed_form(blocked):
@@ -419,7 +419,7 @@ def test_constrained_central_difference(blocked, free):
     model = blocked
     if free != ("x",):
         model = FEModel.from_body(model.body, dict(model.materials),
-                                  constraints=RigidInsert(free=free))
+                                  constraint=RigidInsert(free=free))
     basis_l, M_l = D.semi_discrete_basis(model, mass="lumped")
     load, v0 = WallImpact(speed=0.5, shape="haversine").build(model)
     ss = _sensors(model.body)

@@ -251,7 +251,7 @@ def test_bad_inputs(free, pulse):
     with pytest.raises(TypeError, match="load must be"):
         floating_response(basis, model, "pulse")
     body = _body().with_regions(insert=cells_in_box(_body(), (0.25, 0.1, 0.0), (0.75, 0.3, 0.15)))
-    constrained = FEModel.from_body(body, MAT, constraints=RigidInsert(free=("x",)))
+    constrained = FEModel.from_body(body, MAT, constraint=RigidInsert(free=("x",)))
     cbasis = ModalBasis.compute(constrained, n_modes=2)
     with pytest.raises(ValueError, match="free body .*n_rigid = 1"):
         floating_response(cbasis, constrained)

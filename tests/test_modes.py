@@ -112,7 +112,7 @@ def test_constrained_insert_leaves_one_rigid_mode_with_all_the_x_mass():
     c = body.points[body.vertex_cells].mean(axis=1)
     inside = np.flatnonzero((np.abs(c[:, 0] - 0.6) < 0.2))
     body = body.with_regions(insert=inside)
-    model = FEModel.from_body(body, RUBBER, constraints=RigidInsert("insert", free=("x",)))
+    model = FEModel.from_body(body, RUBBER, constraint=RigidInsert("insert", free=("x",)))
     basis = ModalBasis.compute(model, n_modes=10)
     assert basis.n_rigid == 1
     eff = effective_mass(model, basis.phi0)
@@ -169,7 +169,7 @@ def test_block_lanczos_on_the_constrained_model():
     body = box_mesh(1.2, 0.4, 0.4, n=(6, 2, 2), order=2)
     c = body.points[body.vertex_cells].mean(axis=1)
     body = body.with_regions(insert=np.flatnonzero(np.abs(c[:, 0] - 0.6) < 0.2))
-    model = FEModel.from_body(body, RUBBER, constraints=RigidInsert("insert", free=("x",)))
+    model = FEModel.from_body(body, RUBBER, constraint=RigidInsert("insert", free=("x",)))
     b = ModalBasis.compute(model, n_modes=12, method="block")
     a = ModalBasis.compute(model, n_modes=12, method="arpack")
     assert b.n_rigid == 1

@@ -70,9 +70,9 @@ PENETRATION_RATIO = 0.35
 ENERGY_SLOPE_MIN = 1.5
 
 
-def _rod(n=(20, 1, 1), nu=0.0, constraints=None, body=None):
+def _rod(n=(20, 1, 1), nu=0.0, constraint=None, body=None):
     body = box_mesh(L, 0.1, 0.1, n=n, order=2) if body is None else body
-    return FEModel.from_body(body, Material(E, nu, RHO), constraints=constraints)
+    return FEModel.from_body(body, Material(E, nu, RHO), constraint=constraint)
 
 
 @pytest.fixture(scope="module")
@@ -175,7 +175,7 @@ def test_oblique_wall_and_observed_rows():
 def test_rigid_insert_in_reduced_coordinates(free):
     body = box_mesh(L, 0.1, 0.1, n=(20, 1, 1), order=2)
     body = body.with_regions(insert=cells_in_box(body, (0.6, 0, 0), (0.8, 0.1, 0.1)))
-    model = _rod(constraints=RigidInsert("insert", free=free), body=body)
+    model = _rod(constraint=RigidInsert("insert", free=free), body=body)
     r = integrate_penalty_wall(model, PenaltyWall(SPEED), T_END)
     assert r.info["n_q"] == model.n_q < model.n_dofs
     assert ("block" in r.info["solver"]) == (len(free) > 1)
@@ -239,7 +239,7 @@ def test_kernel_matches_a_dense_python_loop(free):
     if free is not None:
         body = body.with_regions(insert=cells_in_box(body, (0.2, 0, 0), (0.3, 0.1, 0.1)))
         cons = RigidInsert("insert", free=free)
-    model = _rod(body=body, constraints=cons)
+    model = _rod(body=body, constraint=cons)
     wall = PenaltyWall(SPEED, normal=(1, 0.2, 0.1) if free is None else (1, 0, 0),
                        stiffness=3.0)
     r = integrate_penalty_wall(model, wall, 0.01)

@@ -13,7 +13,7 @@ from scipy.integrate import quad
 
 from modalsuper.fem import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
-from modalsuper.loads import ForceHistories, HalfSine, Load, PointForce, Rectangle
+from modalsuper.loads import ForceHistories, HalfSine, Load, Rectangle
 from modalsuper.modal import ModalBasis
 from modalsuper.response.truncation import (pulse_energy_below, static_compliance_kept,
                                             truncation_report)

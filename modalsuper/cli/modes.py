@@ -103,7 +103,7 @@ def run(args) -> int:
             raise SystemExit("modalsuper modes: --insert-free needs an insert (--insert-box)")
         constraint = RigidInsert("insert", free=tuple(args.insert_free or ("x",)))
     t0 = time.perf_counter()
-    model = FEModel.from_body(body, material, constraints=constraint)
+    model = FEModel.from_body(body, material, constraint=constraint)
     timings["assemble"] = time.perf_counter() - t0
     n_modes = args.n_modes if args.f_max is None else None
     if n_modes is None and args.f_max is None:

@@ -34,7 +34,7 @@ import scipy.sparse as sp
 import logging
 
 from .. import tolerances as tol
-from ..cache import atomic_path, cache_dir, content_hash
+from ..cache import atomic_path, cache_dir as _cache_root, content_hash
 from ..linalg import factorize_spd
 
 log = logging.getLogger(__name__)
@@ -50,7 +50,7 @@ class ResidualFlexibilityError(ValueError):
     not belong to the model, or modes that are not M-orthonormal)."""
 
 
-def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir_path=None) -> np.ndarray:
+def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir=None) -> np.ndarray:
     """Inertia-relief elastic flexibility at the contact directions, ``B^T G_e B``.
 
     Parameters
@@ -63,7 +63,7 @@ def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir_path=N
         Sparse Cholesky backend (`modalsuper.linalg.factorize_spd`).
     cache : bool, optional
         Read and write the on-disk cache (module docstring).
-    cache_dir_path : str or path-like, optional
+    cache_dir : str or path-like, optional
         Cache root (default `modalsuper.cache.cache_dir`).
 
     Returns
@@ -80,7 +80,7 @@ def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir_path=N
     key = content_hash("contact-flexibility", FORMAT_VERSION, model.body.points,
                        model.body.cells, model_fingerprint(model), B.indptr, B.indices, B.data)
     try:
-        path = cache_dir(cache_dir_path, sub="contact") / f"{key}.npy"
+        path = _cache_root(cache_dir, sub="contact") / f"{key}.npy"
     except OSError as exc:
         log.warning("contact-flexibility cache unusable (%s); computing without it", exc)
         return _compute(model, B, backend)

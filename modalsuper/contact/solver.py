@@ -204,7 +204,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     notes = []
     for widen in range(MAX_WIDEN + 1):
         out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est,
-                     horizon, rigid, dict(backend=backend, cache=cache, cache_dir_path=cache_dir),
+                     horizon, rigid, dict(backend=backend, cache=cache, cache_dir=cache_dir),
                      max_steps, timings, notes)
         extra = out.pop("penetrating")
         if extra.size == 0:

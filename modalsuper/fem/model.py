@@ -270,7 +270,7 @@ class FEModel:
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
-    def from_body(cls, body: Body, material, *, constraints=None, assembler: str = "numba"):
+    def from_body(cls, body: Body, material, *, constraint=None, assembler: str = "numba"):
         """Assemble K and M of `body` and apply the constraints.
 
         Parameters
@@ -280,7 +280,7 @@ class FEModel:
         material : Material or mapping of str to Material
             One material, or region name -> Material covering every cell
             exactly once.
-        constraints : RigidInsert or None, optional
+        constraint : RigidInsert or None, optional
             A rigid insert (master-slave ``u = T q``); None for a free body.
         assembler : {"numba", "skfem"}, optional
 
@@ -312,18 +312,19 @@ class FEModel:
             K, M = _assemble_numba(body, lam, mu, rho, curved)
         else:
             K, M = asm.assemble_skfem(body, lam, mu, rho, curved)
-        constraint, T = None, None
-        if isinstance(constraints, (list, tuple)):
-            if len(constraints) > 1:
+        insert, T = constraint, None
+        if isinstance(insert, (list, tuple)):
+            if len(insert) > 1:
                 raise NotImplementedError("one RigidInsert per model is supported")
-            constraints = constraints[0] if constraints else None
-        if constraints is not None:
-            if not isinstance(constraints, RigidInsert):
+            insert = insert[0] if insert else None
+        constraint = None
+        if insert is not None:
+            if not isinstance(insert, RigidInsert):
                 raise TypeError(
-                    f"constraints must be a RigidInsert or None, got {type(constraints).__name__}"
+                    f"constraint must be a RigidInsert or None, got {type(insert).__name__}"
                 )
             mass, moment = asm.cell_mass_moments(body.points, body.cells, rho, curved)
-            constraint = constraints.resolved(body, mass, moment)
+            constraint = insert.resolved(body, mass, moment)
             T = _freeze(constraint.transformation(body))
         curved.setflags(write=False)
         index.setflags(write=False)

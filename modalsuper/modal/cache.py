@@ -26,7 +26,7 @@ import warnings
 
 import numpy as np
 
-from ..cache import atomic_path, cache_dir, content_hash
+from ..cache import atomic_path, cache_dir as _cache_root, content_hash
 from .basis import ModalBasis
 
 __all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "model_fingerprint",
@@ -111,7 +111,7 @@ def load_basis(path, key: str) -> ModalBasis:
 
 
 def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
-              cache=True, cache_dir_path=None, progress=None) -> ModalBasis:
+              cache=True, cache_dir=None, progress=None) -> ModalBasis:
     """The modal basis of `model`, from the cache when it is there.
 
     Parameters
@@ -121,7 +121,7 @@ def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
         As in `ModalBasis.compute`.
     cache : bool, optional
         Use (read and write) the cache.
-    cache_dir_path : str or path-like, optional
+    cache_dir : str or path-like, optional
         Cache location; default from `modalsuper.cache.cache_dir`.
 
     Returns
@@ -135,7 +135,7 @@ def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
         basis.info["cache_hit"] = False
         return basis
     key = basis_key(model, **kwargs)
-    path = cache_dir(cache_dir_path, sub="bases") / f"{key}.h5"
+    path = _cache_root(cache_dir, sub="bases") / f"{key}.h5"
     if path.exists():
         try:
             basis = load_basis(path, key)

@@ -370,11 +370,11 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     t0 = time.perf_counter()
     cons = RigidInsert("insert", free=("x",)) if insert is not None else None
     material = Material(E=config.E, nu=config.nu, rho=config.rho)
-    model = FEModel.from_body(body, material, constraints=cons)
+    model = FEModel.from_body(body, material, constraint=cons)
     tm["assemble"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    basis = get_basis(model, n_modes=config.n_modes, cache=cache, cache_dir_path=cache_dir,
+    basis = get_basis(model, n_modes=config.n_modes, cache=cache, cache_dir=cache_dir,
                       progress=say)
     tm["modes"] = time.perf_counter() - t0
     hit = bool(basis.info.get("cache_hit"))

@@ -157,11 +157,11 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     cons = None
     if scene.body["insert"] is not None:
         cons = RigidInsert("insert", free=scene.body["insert"]["free"])
-    model = FEModel.from_body(body, Material(**scene.material), constraints=cons)
+    model = FEModel.from_body(body, Material(**scene.material), constraint=cons)
     timings["assemble"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     basis = get_basis(model, n_modes=scene.modes.get("n_modes"), f_max=scene.modes.get("f_max"),
-                      cache=cache, cache_dir_path=cache_dir, progress=say)
+                      cache=cache, cache_dir=cache_dir, progress=say)
     timings["modes"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
