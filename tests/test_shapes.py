@@ -262,6 +262,37 @@ def test_sphere_volume_converges_fast():
     assert slope > 3.0, f"volume convergence rate {slope:.2f} (errors {errs})"
 
 
+def test_sphere_refined_at_a_pole():
+    R, h, h_r = 1.0, 0.5, 0.05
+    coarse = sphere(R, h=h, cache=False)
+    b = sphere(R, h=h, refine_at=(0, 0, -R), refine_h=h_r, refine_radius=0.1, cache=False)
+    nodes = boundary_nodes(b.cells)
+    assert np.abs(np.linalg.norm(b.points[nodes], axis=1) - R).max() <= TOL_EXACT
+    assert np.linalg.norm(b.points - (0, 0, -R), axis=1).min() <= TOL_EXACT  # the pole vertex
+    x = b.points[b.cells[:, :4]]
+    edge = np.mean([np.linalg.norm(x[:, i] - x[:, j], axis=1)
+                    for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))], axis=0)
+    d = np.linalg.norm(x.mean(axis=1) - (0, 0, -R), axis=1)
+    assert edge[d <= 0.1].mean() <= 1.5 * h_r   # tetrahedra: about 1.3 h_r, triangles h_r
+    assert edge[d >= 1.5].mean() >= 0.5 * h        # the far side stays coarse
+    assert 3 * coarse.n_cells < b.n_cells
+    exact = 4 / 3 * np.pi * R**3
+    assert abs(p2_volume(b) - exact) <= abs(p2_volume(coarse) - exact)   # no worse than coarse
+
+
+def test_sphere_refinement_bad_parameters():
+    with pytest.raises(ValueError, match=r"refine_at needs refine_h"):
+        sphere(1.0, refine_at=(0, 0, -1), cache=False)
+    with pytest.raises(ValueError, match=r"refine_h and refine_radius need refine_at"):
+        sphere(1.0, refine_h=0.1, cache=False)
+    with pytest.raises(ValueError, match=r"refine_h must not exceed the element size h=0\.25"):
+        sphere(1.0, refine_at=(0, 0, -1), refine_h=0.5, cache=False)
+    with pytest.raises(ValueError, match=r"refine_at must be a point \(x, y, z\)"):
+        sphere(1.0, refine_at=(0, 0), refine_h=0.1, cache=False)
+    with pytest.raises(ValueError, match=r"refine_radius must be >= 0, got -1"):
+        sphere(1.0, refine_at=(0, 0, -1), refine_h=0.1, refine_radius=-1, cache=False)
+
+
 def test_sphere_p1_volume_below_exact():
     b = sphere(1.0, h=0.3, order=1, cache=False)
     v = b.signed_volumes().sum()
