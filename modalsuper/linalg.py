@@ -41,9 +41,10 @@ BACKEND_NAMES = {"pardiso": "pardiso(mkl)", "cholespy": "cholmod(cholespy)", "cv
                  "superlu": "superlu"}
 
 from .tolerances import SYMMETRY_RTOL  # noqa: E402 (defined in tolerances.py)
+from .errors import InputError, ModalsuperError
 
 
-class NotPositiveDefiniteError(ValueError):
+class NotPositiveDefiniteError(ModalsuperError, ValueError):
     """The matrix given to `factorize_spd` is not symmetric positive definite."""
 
 
@@ -97,7 +98,7 @@ class SPDFactor:
         """
         b = np.asarray(b, dtype=np.float64)
         if b.ndim not in (1, 2) or b.shape[0] != self.n:
-            raise ValueError(f"b must have shape ({self.n},) or ({self.n}, k), got {b.shape}")
+            raise InputError(f"b must have shape ({self.n},) or ({self.n}, k), got {b.shape}")
         if b.ndim == 2 and b.shape[1] == 0:
             return np.empty_like(b)
         x = self._solve_2d(b.reshape(self.n, -1))  # each backend copies into the layout it needs
@@ -179,7 +180,7 @@ class _Pardiso:
         U = sp.triu(A, format="csr")
         U.sort_indices()
         if U.nnz >= 2 ** 31:
-            raise ValueError(f"the matrix has {U.nnz} stored entries, more than PARDISO's 32-bit indices allow")
+            raise InputError(f"the matrix has {U.nnz} stored entries, more than PARDISO's 32-bit indices allow")
         self._data = np.ascontiguousarray(U.data, dtype=np.float64)
         self._ia = np.ascontiguousarray(U.indptr, dtype=np.int32)
         self._ja = np.ascontiguousarray(U.indices, dtype=np.int32)
@@ -313,7 +314,7 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
     if backend is None:
         backend = available_backends()[0]
     if backend not in _BUILDERS:
-        raise ValueError(f"backend must be None or one of {tuple(_BUILDERS)}, got {backend!r}")
+        raise InputError(f"backend must be None or one of {tuple(_BUILDERS)}, got {backend!r}")
     if backend not in available_backends():
         raise ImportError(f"backend {backend!r} is not installed (available: {available_backends()})")
     if not sp.issparse(A):
@@ -322,13 +323,13 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
         A = A.tocsr()
     A = A.astype(np.float64, copy=False)
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
-        raise ValueError(f"A must be a non-empty square matrix, got shape {A.shape}")
+        raise InputError(f"A must be a non-empty square matrix, got shape {A.shape}")
     if not np.all(np.isfinite(A.data)):
-        raise ValueError("A has NaN or infinite entries")
+        raise InputError("A has NaN or infinite entries")
     scale = np.abs(A.data).max(initial=0.0)
     asym = abs(A - A.T).max() if A.nnz else 0.0
     if asym > SYMMETRY_RTOL * scale:
-        raise ValueError(
+        raise InputError(
             f"A must be symmetric: max |A - A^T| = {asym:.3g} > {SYMMETRY_RTOL:g} * max |A| "
             f"= {SYMMETRY_RTOL * scale:.3g}"
         )

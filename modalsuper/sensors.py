@@ -65,6 +65,7 @@ UNITS = MappingProxyType(_UNITS)
 
 #: Component labels (axis 1 of `Signals.values`).
 from .conventions import COMPONENTS  # noqa: E402  (re-exported)
+from .errors import InputError, InputKeyError, InputTypeError
 
 #: The paper's six velocity sensors, each on the horse landmark of the same name.
 PAPER_SENSOR_SITES = ("left_foreleg", "left_hindleg", "nose", "left_ear", "tail", "belly")
@@ -72,13 +73,13 @@ PAPER_SENSOR_SITES = ("left_foreleg", "left_hindleg", "nose", "left_ear", "tail"
 
 def _check_quantity(quantity, name="quantity"):
     if quantity not in QUANTITIES:
-        raise ValueError(f"{name} must be one of {QUANTITIES}, got {quantity!r}")
+        raise InputError(f"{name} must be one of {QUANTITIES}, got {quantity!r}")
     return quantity
 
 
 def _check_name(name, what="name"):
     if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"{what} must be a non-empty string, got {name!r}")
+        raise InputError(f"{what} must be a non-empty string, got {name!r}")
     return name
 
 
@@ -128,7 +129,7 @@ class Sensor:
     def __post_init__(self):
         _check_name(self.name, "name")
         if (self.point is None) == (self.landmark is None):
-            raise ValueError(
+            raise InputError(
                 f"sensor {self.name!r}: give exactly one of point and landmark, got "
                 f"point={self.point!r}, landmark={self.landmark!r}")
         if self.point is not None:
@@ -137,7 +138,7 @@ class Sensor:
             except (TypeError, ValueError):
                 p = None
             if p is None or p.shape != (3,) or not np.all(np.isfinite(p)):
-                raise ValueError(f"sensor {self.name!r}: point must be 3 finite coordinates "
+                raise InputError(f"sensor {self.name!r}: point must be 3 finite coordinates "
                                  f"in metres, got {self.point!r}")
             object.__setattr__(self, "point", tuple(float(v) for v in p))
         else:
@@ -170,7 +171,7 @@ class Sensor:
         if self.point is not None:
             return np.array(self.point)
         if self.landmark not in body.landmarks:
-            raise ValueError(
+            raise InputError(
                 f"sensor {self.name!r}: landmark {self.landmark!r} is not a landmark of the "
                 f"body; known landmarks: {sorted(body.landmarks) or 'none'}")
         return np.array(body.landmarks[self.landmark], dtype=np.float64)
@@ -271,19 +272,19 @@ class SensorSet:
         (3, 81)
         """
         if not isinstance(body, Body):
-            raise TypeError(f"body must be a modalsuper.geometry.Body, got {type(body).__name__}")
+            raise InputTypeError(f"body must be a modalsuper.geometry.Body, got {type(body).__name__}")
         if isinstance(sensors, Sensor):
             sensors = [sensors]
         sensors = tuple(sensors)
         if not sensors:
-            raise ValueError("sensors is empty: give at least one Sensor")
+            raise InputError("sensors is empty: give at least one Sensor")
         for k, s in enumerate(sensors):
             if not isinstance(s, Sensor):
-                raise TypeError(f"sensors[{k}] must be a Sensor, got {type(s).__name__}: {s!r}")
+                raise InputTypeError(f"sensors[{k}] must be a Sensor, got {type(s).__name__}: {s!r}")
         names = tuple(s.name for s in sensors)
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"sensor names must be unique; repeated: {dup}")
+            raise InputError(f"sensor names must be unique; repeated: {dup}")
         positions = np.array([s.position(body) for s in sensors])
         cells, xi = locate_points(body, positions, tol=tol, names=names)
         C = interpolation_matrix_from(body, cells, xi)
@@ -326,7 +327,7 @@ class SensorSet:
         """
         phi = np.asarray(phi)
         if phi.ndim != 2 or phi.shape[0] != self.n_dofs:
-            raise ValueError(f"phi must have shape (n_dofs={self.n_dofs}, n_modes), "
+            raise InputError(f"phi must have shape (n_dofs={self.n_dofs}, n_modes), "
                              f"got {phi.shape}")
         return np.ascontiguousarray(self.C @ phi)
 
@@ -351,7 +352,7 @@ class SensorSet:
         try:
             return self.names.index(name)
         except ValueError:
-            raise ValueError(f"no sensor {name!r}; sensors: {list(self.names)}") from None
+            raise InputError(f"no sensor {name!r}; sensors: {list(self.names)}") from None
 
     def signals(self, t, rows) -> "Signals":
         """`Signals` of these sensors from stacked rows (`Signals.from_rows`).
@@ -417,23 +418,23 @@ class Signals:
     def __post_init__(self):
         t = _frozen(self.t)
         if t.ndim != 1:
-            raise ValueError(f"t must be 1-D (n_t,), got shape {t.shape}")
+            raise InputError(f"t must be 1-D (n_t,), got shape {t.shape}")
         if not np.all(np.isfinite(t)):
-            raise ValueError("t must be finite (seconds)")
+            raise InputError("t must be finite (seconds)")
         names = tuple(self.names)
         for n in names:
             _check_name(n, "every name")
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
-            raise ValueError(f"names must be unique; repeated: {dup}")
+            raise InputError(f"names must be unique; repeated: {dup}")
         values = _frozen(self.values)
         want = (len(names), 3, t.size)
         if values.shape != want:
-            raise ValueError(f"values must have shape (n_sensors, 3, n_t) = {want}, "
+            raise InputError(f"values must have shape (n_sensors, 3, n_t) = {want}, "
                              f"got {values.shape}")
         positions = _frozen(self.positions)
         if positions.shape != (len(names), 3):
-            raise ValueError(f"positions must have shape (n_sensors, 3) = {(len(names), 3)}, "
+            raise InputError(f"positions must have shape (n_sensors, 3) = {(len(names), 3)}, "
                              f"got {positions.shape}")
         _check_quantity(self.quantity)
         units = UNITS[self.quantity] if self.units is None else self.units
@@ -467,16 +468,16 @@ class Signals:
             quantities (make one `SensorSet` per quantity).
         """
         if not isinstance(sensor_set, SensorSet):
-            raise TypeError(f"sensor_set must be a SensorSet, got {type(sensor_set).__name__}")
+            raise InputTypeError(f"sensor_set must be a SensorSet, got {type(sensor_set).__name__}")
         t = np.asarray(t, dtype=np.float64)
         rows = np.asarray(rows, dtype=np.float64)
         n_s = sensor_set.n_sensors
         if rows.ndim != 2 or rows.shape != (3 * n_s, t.size):
-            raise ValueError(f"rows must have shape (3 n_sensors, n_t) = {(3 * n_s, t.size)}, "
+            raise InputError(f"rows must have shape (3 n_sensors, n_t) = {(3 * n_s, t.size)}, "
                              f"got {rows.shape}")
         kinds = sorted(set(sensor_set.quantities))
         if len(kinds) != 1:
-            raise ValueError(f"sensor_set mixes quantities {kinds}; Signals holds one quantity "
+            raise InputError(f"sensor_set mixes quantities {kinds}; Signals holds one quantity "
                              "(build one SensorSet per quantity)")
         return cls(t=t, values=rows.reshape(n_s, 3, t.size), names=sensor_set.names,
                    positions=sensor_set.positions, quantity=kinds[0])
@@ -509,7 +510,7 @@ class Signals:
         try:
             return self.names.index(name)
         except ValueError:
-            raise KeyError(f"no sensor {name!r}; sensors: {list(self.names)}") from None
+            raise InputKeyError(f"no sensor {name!r}; sensors: {list(self.names)}") from None
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The three components of sensor `name`, shape (3, n_t), in `units` (read-only)."""
@@ -542,7 +543,7 @@ class Signals:
               and 0 <= component <= 2):
             c = int(component)
         else:
-            raise ValueError(f"component must be one of 'x', 'y', 'z', 0, 1, 2, "
+            raise InputError(f"component must be one of 'x', 'y', 'z', 0, 1, 2, "
                              f"got {component!r}")
         return self.values[self._index(name), c]
 
@@ -573,7 +574,7 @@ class Signals:
         seps = {os.sep, "/"} | ({os.altsep} if os.altsep else set())
         for n in self.names:
             if n in (".", "..") or any(s in n for s in seps) or "\0" in n:
-                raise ValueError(f"sensor name {n!r} cannot be used as a CSV file name")
+                raise InputError(f"sensor name {n!r} cannot be used as a CSV file name")
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         paths = []

@@ -5,7 +5,7 @@
 >>> real_number("speed", -1.0, positive=True, unit="m/s")
 Traceback (most recent call last):
 ...
-ValueError: speed must be > 0 m/s, got -1.0
+modalsuper.errors.InputError: speed must be > 0 m/s, got -1.0
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import math
 from numbers import Real
 
 import numpy as np
+from .errors import InputError, InputTypeError
 
 __all__ = ["real_number"]
 
@@ -43,12 +44,12 @@ def real_number(name, value, *, positive=False, nonneg=False, unit=""):
         Not finite, or outside the range asked.
     """
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a real number{unit and ' in ' + unit}, got {value!r}")
+        raise InputTypeError(f"{name} must be a real number{unit and ' in ' + unit}, got {value!r}")
     v = float(value)
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise InputError(f"{name} must be finite, got {value!r}")
     if positive and not v > 0:
-        raise ValueError(f"{name} must be > 0{unit and ' ' + unit}, got {value!r}")
+        raise InputError(f"{name} must be > 0{unit and ' ' + unit}, got {value!r}")
     if nonneg and not v >= 0:
-        raise ValueError(f"{name} must be >= 0{unit and ' ' + unit}, got {value!r}")
+        raise InputError(f"{name} must be >= 0{unit and ' ' + unit}, got {value!r}")
     return v

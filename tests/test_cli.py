@@ -49,11 +49,12 @@ def test_modes_with_insert_box_on_a_mesh_file(tmp_path, mesh_file):
     np.testing.assert_allclose(s["effective_mass"]["x"], 0.0, atol=1e-12)
 
 
-def test_modes_errors(tmp_path, mesh_file):
-    with pytest.raises(SystemExit, match="neither a mesh file nor one of"):
-        main(["modes", str(tmp_path / "nothing.msh"), "--no-cache"])
-    with pytest.raises(SystemExit, match="contains no cell centroid"):
-        main(["modes", str(mesh_file), "--insert-box", "5", "5", "5", "6", "6", "6", "--no-cache"])
+def test_modes_errors(tmp_path, mesh_file, capsys):
+    assert main(["modes", str(tmp_path / "nothing.msh"), "--no-cache"]) == 2
+    assert "neither a mesh file nor one of" in capsys.readouterr().err
+    assert main(["modes", str(mesh_file), "--insert-box", "5", "5", "5", "6", "6", "6",
+                 "--no-cache"]) == 2
+    assert "contains no cell centroid" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # argparse: --n-modes and --f-max exclude each other
         main(["modes", str(mesh_file), "--n-modes", "3", "--f-max", "9"])
 

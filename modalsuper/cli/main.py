@@ -1,4 +1,11 @@
-"""argparse front end: a thin layer over the library, ``main(argv=None) -> int``."""
+"""argparse front end: a thin layer over the library, ``main(argv=None) -> int``.
+
+Exit codes: 0 done; 2 a user error (a `modalsuper.errors.ModalsuperError`, a
+file that is missing, a folder where a file should be, a file that is not
+text where text is expected): one line ``modalsuper <command>: <what is
+wrong>`` on stderr, the traceback with ``--debug``; 1 anything else (a bug:
+its traceback is shown).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +13,7 @@ import argparse
 import sys
 
 from .. import __version__
+from ..errors import ModalsuperError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -14,6 +22,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Closed-form modal-superposition elastodynamics of free elastic bodies.",
     )
     parser.add_argument("--version", action="version", version=f"modalsuper {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of a user error instead of one line")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     from . import demo
     from . import modes
@@ -32,7 +42,26 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    return args.func(args)
+    try:
+        return args.func(args)
+    except USER_ERRORS as exc:
+        if args.debug:
+            raise
+        print(f"modalsuper {args.command}: {_one_line(exc)}", file=sys.stderr)
+        return 2
+
+
+#: What counts as the user's error at the command line (exit 2, one line).
+USER_ERRORS = (ModalsuperError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+               PermissionError, UnicodeDecodeError)
+
+
+def _one_line(exc) -> str:
+    if isinstance(exc, UnicodeDecodeError):
+        return f"not a text file ({exc.reason} at byte {exc.start})"
+    if isinstance(exc, OSError) and not isinstance(exc, ModalsuperError) and exc.filename:
+        return f"{exc.strerror or type(exc).__name__}: {exc.filename}"
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..conventions import BODY_SHAPES as SHAPES
 
+from ..errors import InputError, InputFileError
 from ._progress import add_progress_options, progress_printer
 
 
@@ -57,7 +58,7 @@ def _body(args):
         return body
     path = Path(args.target)
     if not path.exists():
-        raise SystemExit(f"modalsuper modes: TARGET {args.target!r} is neither a mesh file nor one of {SHAPES}")
+        raise InputFileError(f"TARGET {args.target!r} is neither a mesh file nor one of {SHAPES}")
     body = io.load_mesh(path)
     return body if box is None else _box_region(body, box)
 
@@ -67,7 +68,7 @@ def _box_region(body, box):
     c = body.points[body.vertex_cells].mean(axis=1)
     inside = np.flatnonzero(np.all((c >= lo) & (c <= hi), axis=1))
     if inside.size == 0:
-        raise SystemExit(f"modalsuper modes: --insert-box {box} contains no cell centroid")
+        raise InputError(f"--insert-box {box} contains no cell centroid")
     return body.with_regions(insert=inside)
 
 
@@ -100,7 +101,7 @@ def run(args) -> int:
     constraint = None
     if args.insert_box is not None or args.insert_free is not None:
         if "insert" not in body.regions:
-            raise SystemExit("modalsuper modes: --insert-free needs an insert (--insert-box)")
+            raise InputError("--insert-free needs an insert (--insert-box)")
         constraint = RigidInsert("insert", free=tuple(args.insert_free or ("x",)))
     t0 = time.perf_counter()
     model = FEModel.from_body(body, material, constraint=constraint)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from ._progress import add_progress_options, progress_printer
@@ -24,14 +23,10 @@ def add_parser(sub):
 
 def run(args) -> int:
     from ..workflows.run import run_scene, write_results
-    from ..workflows.scene import Scene, SceneError, resolve_scene
+    from ..workflows.scene import Scene, resolve_scene
 
     say = progress_printer(args)
-    try:
-        scene = Scene.from_toml(resolve_scene(args.scene))
-    except (SceneError, FileNotFoundError) as exc:
-        print(f"modalsuper run: {exc}", file=sys.stderr)
-        return 2
+    scene = Scene.from_toml(resolve_scene(args.scene))     # errors: one line, exit 2 (main)
     result = run_scene(scene, cache=not args.no_cache, progress=say)
     path = write_results(result, args.out)
     if not args.quiet:

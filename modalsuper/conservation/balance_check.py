@@ -32,6 +32,7 @@ from ..modal.basis import mode_positions
 from ..response.modal import modal_response
 from .quantities import modal_coordinates, momentum_coefficients, rigid_motions, total_energy
 from .work import Work, applied_impulse, applied_moment, applied_work, check_load
+from ..errors import InputError
 
 __all__ = ["Balance", "balance"]
 
@@ -260,11 +261,11 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     check_load(model, load)
     q, qd = modal_coordinates(response)
     if basis.phi0.shape[1] != response.n_rigid or basis.phi.shape[0] != model.n_dofs:
-        raise ValueError(f"basis and response disagree: basis has {basis.phi0.shape[1]} rigid "
+        raise InputError(f"basis and response disagree: basis has {basis.phi0.shape[1]} rigid "
                          f"modes over {basis.phi.shape[0]} DOFs, the response "
                          f"{response.n_rigid} rigid rows, the model {model.n_dofs} DOFs")
     if int(n_nodal) != n_nodal or n_nodal < 1:
-        raise ValueError(f"n_nodal must be a positive integer, got {n_nodal!r}")
+        raise InputError(f"n_nodal must be a positive integer, got {n_nodal!r}")
     numbers = np.asarray(response.mode_numbers)
     pos = mode_positions(basis, numbers)
     fields = _columns(basis, pos)
@@ -276,7 +277,7 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
         # phi^T F with. A response computed for another load shows up instead in
         # the energy/work and momentum/impulse balances below.
         if response.p.shape != (basis.phi0.shape[1] + pos.size,) or np.any(response.p != 1.0):
-            raise ValueError("the response was not computed for a ForceHistories (its "
+            raise InputError("the response was not computed for a ForceHistories (its "
                              "participations response.p are not all ones)")
         t_start, t_end = float(load.t[0]), float(load.t[-1])
         end_load = load
@@ -287,7 +288,7 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
         p_scale = max(float(np.abs(p).max(initial=0.0)),
                       float(np.abs(response.p).max(initial=0.0)))
         if np.abs(p - response.p).max(initial=0.0) > tol.PARTICIPATION_RTOL * p_scale:
-            raise ValueError("load.F does not match the response: its participations phi^T F "
+            raise InputError("load.F does not match the response: its participations phi^T F "
                              "differ from response.p (the response was computed for another "
                              "spatial load, or with another basis)")
         pl = load.history.piecewise_linear(max_error=max_error)
@@ -295,7 +296,7 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
         end_load = Load(load.F, pl)
     after = np.flatnonzero(response.t >= t_end)
     if after.size == 0:
-        raise ValueError(f"the response has no time at or after the end of the pulse "
+        raise InputError(f"the response has no time at or after the end of the pulse "
                          f"t_end={t_end!r} s (its times span {response.t.min()!r}.."
                          f"{response.t.max()!r} s): nothing to check after the pulse")
     after = after[np.argsort(response.t[after], kind="stable")]

@@ -28,6 +28,7 @@ from typing import Tuple
 import numpy as np
 
 from ..modal.basis import mode_positions, rigid_basis
+from ..errors import InputError
 
 __all__ = ["kinetic_energy", "strain_energy", "total_energy", "linear_momentum",
            "angular_momentum", "momentum_coefficients", "modal_energy", "modal_momentum",
@@ -38,10 +39,10 @@ __all__ = ["kinetic_energy", "strain_energy", "total_energy", "linear_momentum",
 def _field(model, x, name):
     x = np.asarray(x, dtype=np.float64)
     if x.ndim not in (1, 2) or x.shape[0] != model.n_dofs:
-        raise ValueError(f"{name} must be a nodal field of shape ({model.n_dofs},) or "
+        raise InputError(f"{name} must be a nodal field of shape ({model.n_dofs},) or "
                          f"({model.n_dofs}, k), got {x.shape}")
     if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} must be finite")
+        raise InputError(f"{name} must be finite")
     return x
 
 
@@ -97,7 +98,7 @@ def strain_energy(model, u, phi0=None):
         phi0 = rigid_basis(model)[0]
     phi0 = np.asarray(phi0, dtype=np.float64)
     if phi0.ndim != 2 or phi0.shape[0] != model.n_dofs:
-        raise ValueError(f"phi0 must have shape ({model.n_dofs}, n_rigid), got {phi0.shape}")
+        raise InputError(f"phi0 must have shape ({model.n_dofs}, n_rigid), got {phi0.shape}")
     ue = u - phi0 @ (phi0.T @ (model.M @ u))
     return 0.5 * _quadratic(model.K, ue)
 
@@ -256,7 +257,7 @@ def modal_momentum(model, response) -> np.ndarray:
         Rows x, y, z (kg m/s) and rx, ry, rz about the centre of mass (kg m^2/s).
     """
     if response.qd is None:
-        raise ValueError("the response needs qd: pass derivatives including 1 to modal_response")
+        raise InputError("the response needs qd: pass derivatives including 1 to modal_response")
     return response.modal_rows(rigid_motions(model)[1].T) @ response.qd
 
 
@@ -277,7 +278,7 @@ def modal_coordinates(response):
         The response was computed without one of them.
     """
     if response.q is None or response.qd is None:
-        raise ValueError("the response needs q and qd: pass derivatives including 0 and 1 "
+        raise InputError("the response needs q and qd: pass derivatives including 0 and 1 "
                          "to modal_response")
     return response.q, response.qd
 

@@ -24,6 +24,7 @@ import numpy as np
 from ..loads import ForceHistories, Load
 from ..modal.basis import mode_positions
 from ..response.modal import modal_response
+from ..errors import InputError, InputTypeError
 
 __all__ = ["applied_impulse", "applied_moment", "applied_work", "Work", "check_load"]
 
@@ -55,12 +56,12 @@ def check_load(model, load):
     """
     if isinstance(load, ForceHistories):
         if load.n_dofs != model.n_dofs:
-            raise ValueError(f"load.F has {load.n_dofs} rows, the model {model.n_dofs} DOFs")
+            raise InputError(f"load.F has {load.n_dofs} rows, the model {model.n_dofs} DOFs")
         return
     if not isinstance(load, Load):
-        raise TypeError(f"load must be a Load or a ForceHistories, got {type(load).__name__}")
+        raise InputTypeError(f"load must be a Load or a ForceHistories, got {type(load).__name__}")
     if load.F.size != model.n_dofs:
-        raise ValueError(f"load.F has {load.F.size} entries, the model {model.n_dofs} DOFs")
+        raise InputError(f"load.F has {load.F.size} entries, the model {model.n_dofs} DOFs")
 
 
 def applied_impulse(model, load) -> np.ndarray:
@@ -227,9 +228,9 @@ def applied_work(basis, load, response, *, max_error=None, points=None) -> Work:
     """
     multi = isinstance(load, ForceHistories)
     if not multi and not isinstance(load, Load):
-        raise TypeError(f"load must be a Load or a ForceHistories, got {type(load).__name__}")
+        raise InputTypeError(f"load must be a Load or a ForceHistories, got {type(load).__name__}")
     if points is not None and (int(points) != points or points < 1):
-        raise ValueError(f"points must be a positive integer, got {points!r}")
+        raise InputError(f"points must be a positive integer, got {points!r}")
     if multi:
         return _applied_work_multi(basis, load, response, points)
     pl = load.history.piecewise_linear(max_error=max_error)

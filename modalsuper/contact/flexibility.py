@@ -36,6 +36,7 @@ import logging
 from .. import tolerances as tol
 from ..cache import atomic_path, cache_dir as _cache_root, content_hash
 from ..linalg import factorize_spd
+from ..errors import ModalsuperError
 
 log = logging.getLogger(__name__)
 
@@ -45,7 +46,7 @@ FORMAT_VERSION = 1
 __all__ = ["contact_flexibility", "residual_flexibility", "ResidualFlexibilityError"]
 
 
-class ResidualFlexibilityError(ValueError):
+class ResidualFlexibilityError(ModalsuperError, ValueError):
     """The residual flexibility is not positive semi-definite (a basis that does
     not belong to the model, or modes that are not M-orthonormal)."""
 

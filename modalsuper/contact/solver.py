@@ -61,9 +61,10 @@ MAX_WIDEN = 6
 #: Steps with zero force after which a contact segment ends (and free flight begins).
 LINGER_STEPS = 40
 from ..tolerances import ROTATION_LIMIT  # noqa: E402 (defined in tolerances.py)
+from ..errors import InputError, InputTypeError, ModalsuperError
 
 
-class ContactError(ValueError):
+class ContactError(ModalsuperError, ValueError):
     """The contact problem cannot be solved as posed (the message says why)."""
 
 
@@ -164,14 +165,14 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     (1, True)
     """
     if not isinstance(wall, RigidWall):
-        raise TypeError(f"wall must be a RigidWall, got {type(wall).__name__}")
+        raise InputTypeError(f"wall must be a RigidWall, got {type(wall).__name__}")
     n_dofs = model.n_dofs
     if basis.phi.shape[0] != n_dofs:
-        raise ValueError(f"basis has {basis.phi.shape[0]} DOFs, the model {n_dofs}")
+        raise InputError(f"basis has {basis.phi.shape[0]} DOFs, the model {n_dofs}")
     if t_end is not None:
         t_end = float(t_end)
         if not (np.isfinite(t_end) and t_end > 0):
-            raise ValueError(f"t_end must be a finite time > 0 in s, got {t_end!r}")
+            raise InputError(f"t_end must be a finite time > 0 in s, got {t_end!r}")
     timings = {}
     t0 = time.perf_counter()
     normal = np.asarray(wall.normal)

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..geometry.validate import boundary_nodes
 from ..validation import real_number
+from ..errors import InputError, InputKeyError
 
 __all__ = ["RigidWall", "contact_time_estimate"]
 
@@ -70,7 +71,7 @@ class RigidWall:
                                                     unit="m"))
         n = np.asarray(self.normal, dtype=np.float64) if not isinstance(self.normal, str) else None
         if n is None or n.shape != (3,) or not np.all(np.isfinite(n)) or not np.linalg.norm(n):
-            raise ValueError(f"RigidWall normal must be a finite non-zero 3-vector, "
+            raise InputError(f"RigidWall normal must be a finite non-zero 3-vector, "
                              f"got {self.normal!r}")
         n = n / np.linalg.norm(n)
         n.setflags(write=False)
@@ -78,13 +79,13 @@ class RigidWall:
         c = self.candidates
         if isinstance(c, str):
             if not c:
-                raise ValueError("RigidWall candidates must be 'auto', a node-set name or "
+                raise InputError("RigidWall candidates must be 'auto', a node-set name or "
                                  "node indices, got ''")
         else:
             idx = np.asarray(c)
             if idx.ndim != 1 or idx.size == 0 or not np.issubdtype(idx.dtype, np.integer) \
                     or np.any(idx < 0):
-                raise ValueError(f"RigidWall candidates must be 'auto', a node-set name or a "
+                raise InputError(f"RigidWall candidates must be 'auto', a node-set name or a "
                                  f"non-empty 1-D array of node indices >= 0, got {c!r}")
             idx = np.unique(idx.astype(np.int64))
             idx.setflags(write=False)
@@ -95,7 +96,7 @@ class RigidWall:
         if self.n_modes_contact is not None:
             k = self.n_modes_contact
             if isinstance(k, bool) or int(k) != k or k < 0:
-                raise ValueError(f"RigidWall n_modes_contact must be an integer >= 0, got {k!r}")
+                raise InputError(f"RigidWall n_modes_contact must be an integer >= 0, got {k!r}")
             object.__setattr__(self, "n_modes_contact", int(k))
 
     # -- geometry ------------------------------------------------------------------------
@@ -121,12 +122,12 @@ class RigidWall:
         c = self.candidates
         if isinstance(c, np.ndarray):
             if c.max() >= body.n_points:
-                raise ValueError(f"RigidWall candidates has node {int(c.max())}, the body has "
+                raise InputError(f"RigidWall candidates has node {int(c.max())}, the body has "
                                  f"{body.n_points} nodes")
             return c
         if c != "auto":
             if c not in body.node_sets:
-                raise KeyError(f"RigidWall candidates {c!r} is not a node set of the body; it "
+                raise InputKeyError(f"RigidWall candidates {c!r} is not a node set of the body; it "
                                f"has {sorted(body.node_sets)}")
             return np.asarray(body.node_sets[c], dtype=np.int64)
         nb = boundary_nodes(body.cells)

@@ -40,6 +40,7 @@ from scipy.special import roots_jacobi
 
 from .._numba import NJIT, njit
 from ..geometry.shape_functions import dshape, shape
+from ..errors import InputError
 
 __all__ = [
     "tet_rule",
@@ -77,7 +78,7 @@ def tet_rule(degree: int):
     """
     degree = int(degree)
     if degree < 0:
-        raise ValueError(f"degree must be >= 0, got {degree}")
+        raise InputError(f"degree must be >= 0, got {degree}")
     if degree <= 1:
         return np.full((1, 3), 0.25), np.array([1.0 / 6.0])
     if degree == 2:
@@ -423,7 +424,7 @@ def skfem_mesh(body):
     edge_node = np.full(mesh.edges.shape[1], -1, dtype=np.int64)
     edge_node[t2e.T.ravel()] = cells[:, 4:].ravel()
     if np.any(edge_node[t2e.T] != cells[:, 4:]):
-        raise ValueError("edge nodes are not shared consistently between the cells of an edge")
+        raise InputError("edge nodes are not shared consistently between the cells of an edge")
     mesh2 = MeshTet2(np.hstack([p, points[edge_node].T]), t)
     return mesh2, np.concatenate([vert, edge_node])
 
@@ -461,7 +462,7 @@ def assemble_skfem(body, lam, mu, rho, curved, parts=("K", "M")):
 
     mesh, node_of = skfem_mesh(body)
     if node_of.size != body.n_points or np.unique(node_of).size != body.n_points:
-        raise ValueError("every node must be a vertex or an edge node of some cell")
+        raise InputError("every node must be a vertex or an edge node of some cell")
     if not np.array_equal(mesh.doflocs.T, body.points[node_of]):
         raise RuntimeError("internal error: skfem node locations do not match the body nodes")
     elem = ElementVector(ElementTetP1() if body.order == 1 else ElementTetP2())

@@ -30,6 +30,7 @@ __all__ = ["RigidInsert", "MOTIONS"]
 
 #: Names of the six rigid motions, in canonical order.
 from ..conventions import MOTIONS  # noqa: E402  (re-exported)
+from ..errors import InputError, InputKeyError, InputTypeError
 
 
 @dataclass(frozen=True)
@@ -63,33 +64,33 @@ class RigidInsert:
 
     def __post_init__(self):
         if not isinstance(self.region, str) or not self.region:
-            raise TypeError(f"region must be a non-empty string, got {self.region!r}")
+            raise InputTypeError(f"region must be a non-empty string, got {self.region!r}")
         free = (self.free,) if isinstance(self.free, str) else tuple(self.free)
         unknown = [m for m in free if m not in MOTIONS]
         if unknown:
-            raise ValueError(f"free has unknown motion(s) {unknown}; choose from {MOTIONS}")
+            raise InputError(f"free has unknown motion(s) {unknown}; choose from {MOTIONS}")
         if not free:
-            raise ValueError(f"free must name at least one motion of {MOTIONS}, got ()")
+            raise InputError(f"free must name at least one motion of {MOTIONS}, got ()")
         if len(set(free)) != len(free):
-            raise ValueError(f"free names a motion twice: {free}")
+            raise InputError(f"free names a motion twice: {free}")
         object.__setattr__(self, "free", tuple(m for m in MOTIONS if m in free))
         if self.reference is not None:
             ref = np.asarray(self.reference, dtype=np.float64)
             if ref.shape != (3,) or not np.all(np.isfinite(ref)):
-                raise ValueError(f"reference must be 3 finite coordinates in m, got {self.reference!r}")
+                raise InputError(f"reference must be 3 finite coordinates in m, got {self.reference!r}")
             object.__setattr__(self, "reference", tuple(float(v) for v in ref))
 
     # -- geometry --------------------------------------------------------------
     def cells(self, body) -> np.ndarray:
         """Cell indices of the region (errors name the known regions)."""
         if self.region not in body.regions:
-            raise KeyError(
+            raise InputKeyError(
                 f"RigidInsert region {self.region!r} is not a region of the body; "
                 f"known regions: {sorted(body.regions)}"
             )
         cells = body.regions[self.region]
         if cells.size == 0:
-            raise ValueError(f"RigidInsert region {self.region!r} has no cells")
+            raise InputError(f"RigidInsert region {self.region!r} has no cells")
         return cells
 
     def nodes(self, body) -> np.ndarray:
@@ -110,7 +111,7 @@ class RigidInsert:
         cells = self.cells(body)
         nodes = self.nodes(body)
         if nodes.size == body.n_points:
-            raise ValueError(
+            raise InputError(
                 f"RigidInsert region {self.region!r} holds every node: nothing stays elastic"
             )
         if self.reference is not None:
@@ -120,7 +121,7 @@ class RigidInsert:
 
     def _ref(self):
         if self.reference is None:
-            raise ValueError("the reference point is not resolved; use RigidInsert.resolved")
+            raise InputError("the reference point is not resolved; use RigidInsert.resolved")
         return np.asarray(self.reference)
 
     # -- the transformation ---------------------------------------------------------
@@ -202,7 +203,7 @@ class RigidInsert:
         n_el = self._n_el(body)
         u = np.asarray(u, dtype=np.float64)
         if u.ndim not in (1, 2) or u.shape[0] != T.shape[0]:
-            raise ValueError(f"u must have shape ({T.shape[0]},) or ({T.shape[0]}, k), got {u.shape}")
+            raise InputError(f"u must have shape ({T.shape[0]},) or ({T.shape[0]}, k), got {u.shape}")
         free_dofs = T[:, :n_el].tocsc().indices  # identity block: one row per column
         Ti = T[:, n_el:]
         q_rb = np.linalg.solve((Ti.T @ Ti).toarray(), np.asarray(Ti.T @ u))

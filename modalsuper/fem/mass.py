@@ -23,6 +23,7 @@ import numpy as np
 
 from . import _assembly as asm
 from ..geometry.shape_functions import dshape, shape
+from ..errors import InputError
 
 __all__ = ["lumped_mass"]
 
@@ -85,5 +86,5 @@ def lumped_mass(model) -> np.ndarray:
         np.add.at(nodal, cells.ravel(), share.ravel())
         d = np.repeat(nodal, 3)
     if not np.all(d > 0):
-        raise ValueError(f"lumped mass has {int(np.sum(d <= 0))} non-positive entries")
+        raise InputError(f"lumped mass has {int(np.sum(d <= 0))} non-positive entries")
     return d

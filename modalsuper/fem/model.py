@@ -47,6 +47,7 @@ __all__ = ["Material", "FEModel", "LockingWarning", "curved_cells", "STRAIGHT_ED
 from ..tolerances import STRAIGHT_EDGE_RTOL  # noqa: E402 (defined in tolerances.py)
 
 from ..tolerances import LOCKING_NU  # noqa: E402 (defined in tolerances.py)
+from ..errors import InputError, InputKeyError, InputTypeError, ModalsuperWarning
 
 #: Names accepted by ``FEModel.from_body(..., assembler=...)``.
 ASSEMBLERS = ("numba", "skfem")
@@ -55,7 +56,7 @@ ASSEMBLERS = ("numba", "skfem")
 WHOLE_BODY = "*"
 
 
-class LockingWarning(UserWarning):
+class LockingWarning(ModalsuperWarning):
     """A nearly incompressible material, for which P1 elements lock."""
 
 
@@ -95,10 +96,10 @@ class Material:
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, Real):
-                raise TypeError(f"Material {name} must be a real number, got {value!r}")
+                raise InputTypeError(f"Material {name} must be a real number, got {value!r}")
             value = float(value)
             if not (math.isfinite(value) and lo < value < hi):
-                raise ValueError(
+                raise InputError(
                     f"Material {name}={value!r}{unit} is invalid: need finite {rng}"
                 )
             object.__setattr__(self, name, value)
@@ -159,7 +160,7 @@ def _cell_materials(body, material):
     if isinstance(material, Material):
         return MappingProxyType({WHOLE_BODY: material}), np.zeros(body.n_cells, np.int64)
     if not isinstance(material, Mapping) or not material:
-        raise TypeError(
+        raise InputTypeError(
             "material must be a Material or a non-empty mapping region name -> Material, "
             f"got {type(material).__name__}"
         )
@@ -167,15 +168,15 @@ def _cell_materials(body, material):
     index = np.full(body.n_cells, -1, dtype=np.int64)
     for k, (name, mat) in enumerate(material.items()):
         if not isinstance(mat, Material):
-            raise TypeError(f"material[{name!r}] must be a Material, got {type(mat).__name__}")
+            raise InputTypeError(f"material[{name!r}] must be a Material, got {type(mat).__name__}")
         if name not in body.regions:
-            raise KeyError(f"material names region {name!r}; the body has {sorted(body.regions)}")
+            raise InputKeyError(f"material names region {name!r}; the body has {sorted(body.regions)}")
         cells = body.regions[name]
         count[cells] += 1
         index[cells] = k
     n0, n2 = int((count == 0).sum()), int((count > 1).sum())
     if n0 or n2:
-        raise ValueError(
+        raise InputError(
             f"the material map must cover every cell exactly once: {n0} cell(s) uncovered, "
             f"{n2} covered more than once (regions {list(material)})"
         )
@@ -187,7 +188,7 @@ def _check_geometry(body, curved):
     used = np.zeros(body.n_points, dtype=bool)
     used[body.cells.ravel()] = True
     if not used.all():
-        raise ValueError(
+        raise InputError(
             f"{int((~used).sum())} orphan node(s) belong to no cell (first: node "
             f"{int(np.flatnonzero(~used)[0])}); they would have no stiffness or mass"
         )
@@ -198,7 +199,7 @@ def _check_geometry(body, curved):
         J = np.einsum("mai,qak->mqik", body.points[body.cells[curved]], dN)
         bad[curved] |= np.linalg.det(J).min(axis=1) <= 0
     if bad.any():
-        raise ValueError(
+        raise InputError(
             f"{int(bad.sum())} cell(s) are inverted or degenerate (Jacobian <= 0; first: "
             f"cell {int(np.flatnonzero(bad)[0])}); orient_cells() fixes straight ones"
         )
@@ -298,9 +299,9 @@ class FEModel:
         (375, 250.0)
         """
         if not isinstance(body, Body):
-            raise TypeError(f"body must be a Body, got {type(body).__name__}")
+            raise InputTypeError(f"body must be a Body, got {type(body).__name__}")
         if assembler not in ASSEMBLERS:
-            raise ValueError(f"assembler must be one of {ASSEMBLERS}, got {assembler!r}")
+            raise InputError(f"assembler must be one of {ASSEMBLERS}, got {assembler!r}")
         materials, index = _cell_materials(body, material)
         mats = list(materials.values())
         lam = np.array([m.lam for m in mats])[index]
@@ -320,7 +321,7 @@ class FEModel:
         constraint = None
         if insert is not None:
             if not isinstance(insert, RigidInsert):
-                raise TypeError(
+                raise InputTypeError(
                     f"constraint must be a RigidInsert or None, got {type(insert).__name__}"
                 )
             mass, moment = asm.cell_mass_moments(body.points, body.cells, rho, curved)
@@ -444,7 +445,7 @@ class FEModel:
         """
         q = np.asarray(q, dtype=np.float64)
         if q.ndim not in (1, 2) or q.shape[0] != self.n_q:
-            raise ValueError(f"q must have shape ({self.n_q},) or ({self.n_q}, k), got {q.shape}")
+            raise InputError(f"q must have shape ({self.n_q},) or ({self.n_q}, k), got {q.shape}")
         return q.copy() if self.T is None else np.asarray(self.T @ q)
 
     def __repr__(self) -> str:

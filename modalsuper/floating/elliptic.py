@@ -40,6 +40,7 @@ import numpy as np
 from scipy.special import ellipj, ellipkm1, elliprc, elliprf, elliprj
 
 from .. import tolerances as tol
+from ..errors import InputError
 
 __all__ = ["jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi", "quarter_period"]
 
@@ -49,7 +50,7 @@ def _parameters(m, m1):
     m = float(m)
     m1 = 1.0 - m if m1 is None else float(m1)
     if not (0.0 <= m <= 1.0 and 0.0 <= m1 <= 1.0 and abs(m + m1 - 1.0) <= 1e-12):
-        raise ValueError(f"the parameter m must be in [0, 1] with m1 = 1 - m, got m = {m!r}, "
+        raise InputError(f"the parameter m must be in [0, 1] with m1 = 1 - m, got m = {m!r}, "
                          f"m1 = {m1!r}")
     return m, m1
 
@@ -194,7 +195,7 @@ def jacobi_inverse(sn, cn, m, m1=None):
     x, y = x / h, y / h
     if m1 == 0.0:
         if np.any(y <= 0):
-            raise ValueError(f"at m = 1, cn = sech(u) must be > 0, got {cn!r}")
+            raise InputError(f"at m = 1, cn = sech(u) must be > 0, got {cn!r}")
         return np.arcsinh(x / y)
     f = x * elliprf(y * y, m1 + m * y * y, 1.0)
     two_k = 2.0 * quarter_period(m1)
@@ -226,9 +227,9 @@ def complete_pi(n, m, m1=None):
     m, m1 = _parameters(m, m1)
     n = float(n)
     if not n < 1.0:
-        raise ValueError(f"the characteristic n must be < 1, got {n!r}")
+        raise InputError(f"the characteristic n must be < 1, got {n!r}")
     if m1 == 0.0:
-        raise ValueError("Pi(n | m) is infinite at m = 1 (m1 = 0)")
+        raise InputError("Pi(n | m) is infinite at m = 1 (m1 = 0)")
     K = quarter_period(m1)
     return K if n == 0.0 else K + n / 3.0 * float(elliprj(0.0, m1, 1.0, 1.0 - n))
 
@@ -265,7 +266,7 @@ def jacobi_pi(u, n, m, m1=None):
     m, m1 = _parameters(m, m1)
     n = float(n)
     if not n < 1.0:
-        raise ValueError(f"the characteristic n must be < 1, got {n!r}")
+        raise InputError(f"the characteristic n must be < 1, got {n!r}")
     u = np.asarray(u, dtype=np.float64)
     if m1 == 0.0:
         sn, cn, dn = jacobi(u, m, m1)

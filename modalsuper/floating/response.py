@@ -66,6 +66,7 @@ from ..loads import ForceHistories, Load
 from ..sensors import SensorSet, Signals
 from ..tolerances import ROTATION_LIMIT, SYMMETRY_RTOL
 from .rotation import TorqueFreeRotation
+from ..errors import InputError, InputTypeError
 
 __all__ = ["FloatingResponse", "floating_response", "rotation_from_vector", "FLOATING_QUANTITIES"]
 
@@ -126,7 +127,7 @@ def _load_end(load):
         return float(load.t[-1]) if load.t.size else 0.0
     if isinstance(load, Load):
         return float(load.history.piecewise_linear().t[-1])
-    raise TypeError(f"load must be a Load, a ForceHistories or None, got {type(load).__name__}")
+    raise InputTypeError(f"load must be a Load, a ForceHistories or None, got {type(load).__name__}")
 
 
 def _scalar_mass(M, n_dofs):
@@ -140,7 +141,7 @@ def _scalar_mass(M, n_dofs):
             d = blocks[i][j] - (Ms if i == j else 0 * Ms)
             err = abs(d).max() if hasattr(d, "nnz") else np.abs(d).max()
             if err > SYMMETRY_RTOL * scale:
-                raise ValueError("model.M must act on the three components alike "
+                raise InputError("model.M must act on the three components alike "
                                  "(M = M_s (x) I_3, as the consistent and lumped mass "
                                  f"matrices do): block ({i}, {j}) differs by {err:.3g} of "
                                  f"{scale:.3g}")
@@ -150,17 +151,17 @@ def _scalar_mass(M, n_dofs):
 def _check_model(basis, model):
     for name in ("M", "rigid_modes", "center_of_mass", "total_mass", "body"):
         if not hasattr(model, name):
-            raise TypeError(f"model must be an FEModel (with {name}), got {type(model).__name__}")
+            raise InputTypeError(f"model must be an FEModel (with {name}), got {type(model).__name__}")
     n_rigid = np.asarray(basis.phi0).shape[1]
     constrained = getattr(model, "constraint", None) is not None
     if n_rigid != 6 or constrained:
-        raise ValueError(f"floating_response needs a free body with all six rigid motions: "
+        raise InputError(f"floating_response needs a free body with all six rigid motions: "
                          f"basis.phi0 has n_rigid = {n_rigid} "
                          f"({', '.join(getattr(basis, 'rigid_labels', ()) or ())})"
                          f"{' and model has a constraint' if constrained else ''}; "
                          "build the model without constraints")
     if basis.phi.shape[0] != model.n_dofs:
-        raise ValueError(f"basis has {basis.phi.shape[0]} DOFs, model {model.n_dofs}")
+        raise InputError(f"basis has {basis.phi.shape[0]} DOFs, model {model.n_dofs}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,11 +224,11 @@ class FloatingResponse:
         if t.ndim == 0:
             t = t[None]
         if t.ndim != 1:
-            raise ValueError(f"t must be 1-D (n_t,) in s, got shape {t.shape}")
+            raise InputError(f"t must be 1-D (n_t,) in s, got shape {t.shape}")
         if not np.all(np.isfinite(t)):
-            raise ValueError(f"t must be finite (s), got {t[~np.isfinite(t)][:3].tolist()}")
+            raise InputError(f"t must be finite (s), got {t[~np.isfinite(t)][:3].tolist()}")
         if t.size and t.min() < self.t_start:
-            raise ValueError(f"t must be >= t_start = {self.t_start!r} s (the floating frame "
+            raise InputError(f"t must be >= t_start = {self.t_start!r} s (the floating frame "
                              f"holds after the last load), got min t = {float(t.min())!r} s")
         return t
 
@@ -277,19 +278,19 @@ class FloatingResponse:
                 kinds = sorted(set(points.quantities))
                 quantity = kinds[0] if len(kinds) == 1 else None
                 if quantity is None:
-                    raise ValueError(f"the SensorSet mixes quantities {kinds}: give quantity=")
+                    raise InputError(f"the SensorSet mixes quantities {kinds}: give quantity=")
         else:
             from ..geometry.locate import interpolation_matrix
             X = np.asarray(points, dtype=np.float64)
             if X.ndim == 1:
                 X = X[None]
             if X.ndim != 2 or X.shape[1] != 3 or not np.all(np.isfinite(X)):
-                raise ValueError(f"points must be finite reference positions of shape (n_p, 3) "
+                raise InputError(f"points must be finite reference positions of shape (n_p, 3) "
                                  f"in m, or a SensorSet; got shape {X.shape}")
             C = interpolation_matrix(self._model.body, X)
             quantity = "displacement" if quantity is None else quantity
         if quantity not in FLOATING_QUANTITIES:
-            raise ValueError(f"quantity must be one of {list(FLOATING_QUANTITIES)}, "
+            raise InputError(f"quantity must be one of {list(FLOATING_QUANTITIES)}, "
                              f"got {quantity!r}")
         t = self._times(t)
         order = FLOATING_QUANTITIES.index(quantity)
@@ -470,7 +471,7 @@ def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_
         t_start = end
     t_start = float(t_start)
     if not np.isfinite(t_start) or t_start < end:
-        raise ValueError(f"t_start must be finite and >= the end of the load ({end!r} s): after "
+        raise InputError(f"t_start must be finite and >= the end of the load ({end!r} s): after "
                          f"it the body is force-free; got t_start = {t_start!r} s")
     from ..response.modal import modal_response
     res = modal_response(basis, load, [t_start], q_init=q_init, qd_init=qd_init, v0=v0,

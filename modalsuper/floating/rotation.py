@@ -73,6 +73,7 @@ import numpy as np
 
 from .. import tolerances as tol
 from .elliptic import complete_pi, jacobi_inverse, jacobi_pi, quarter_period
+from ..errors import InputError, InputTypeError
 
 __all__ = ["TorqueFreeRotation"]
 
@@ -88,13 +89,13 @@ def _finite_array(name, value, shape, unit):
     try:
         a = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real array of shape {shape} ({unit}), "
+        raise InputTypeError(f"{name} must be a real array of shape {shape} ({unit}), "
                         f"got {_show(value)}") from None
     if a.shape != shape:
-        raise ValueError(f"{name} must have shape {shape} ({unit}), got shape {a.shape}: "
+        raise InputError(f"{name} must have shape {shape} ({unit}), got shape {a.shape}: "
                          f"{_show(value)}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {_show(value)}")
+        raise InputError(f"{name} must be finite, got {_show(value)}")
     return a
 
 
@@ -104,18 +105,18 @@ def _inertia(value):
     J = _finite_array("inertia", value, (3, 3), "kg m^2")
     scale = np.abs(J).max()
     if not scale > 0:
-        raise ValueError(f"inertia must be symmetric positive definite (kg m^2), "
+        raise InputError(f"inertia must be symmetric positive definite (kg m^2), "
                          f"got {_show(value)}")
     if np.abs(J - J.T).max() > tol.INERTIA_SYMMETRY_RTOL * scale:
-        raise ValueError(f"inertia must be symmetric (max |J - J^T| <= "
+        raise InputError(f"inertia must be symmetric (max |J - J^T| <= "
                          f"{tol.INERTIA_SYMMETRY_RTOL:g} max |J|), got {_show(value)}")
     J = 0.5 * (J + J.T)
     moments, axes = np.linalg.eigh(J)
     if not moments[0] > 0:
-        raise ValueError(f"inertia must be symmetric positive definite (kg m^2), "
+        raise InputError(f"inertia must be symmetric positive definite (kg m^2), "
                          f"got {_show(value)} with principal moments {moments.tolist()}")
     if moments[2] > (moments[0] + moments[1]) + tol.INERTIA_TRIANGLE_RTOL * moments[2]:
-        raise ValueError(f"inertia is not the inertia tensor of any body: its principal moments "
+        raise InputError(f"inertia is not the inertia tensor of any body: its principal moments "
                          f"{moments.tolist()} violate I_3 <= I_1 + I_2, got {_show(value)}")
     close = tol.INERTIA_EQUAL_RTOL * moments[2]
     i1, i2, i3 = moments
@@ -135,7 +136,7 @@ def _rotation(value):
     R = _finite_array("R0", value, (3, 3), "a rotation matrix")
     err = np.abs(R.T @ R - np.eye(3)).max()
     if err > tol.ROTATION_ORTHO_TOL or not np.linalg.det(R) > 0:
-        raise ValueError(f"R0 must be a rotation (R0^T R0 = I to {tol.ROTATION_ORTHO_TOL:g}, "
+        raise InputError(f"R0 must be a rotation (R0^T R0 = I to {tol.ROTATION_ORTHO_TOL:g}, "
                          f"det R0 = +1), got {_show(value)} with max |R0^T R0 - I| = {err:.3g} and "
                          f"det = {np.linalg.det(R):.6g}")
     U, _, Vt = np.linalg.svd(R)
@@ -285,7 +286,7 @@ class TorqueFreeRotation:
         t = np.asarray(t, dtype=np.float64)
         if not np.all(np.isfinite(t)):
             bad = t[~np.isfinite(t)]
-            raise ValueError(f"t must be finite (s), got {bad.size} non-finite of {t.size} "
+            raise InputError(f"t must be finite (s), got {bad.size} non-finite of {t.size} "
                              f"values (first {bad.flat[0]!r})")
         return t
 

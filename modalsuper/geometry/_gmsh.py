@@ -59,6 +59,7 @@ GMSH_TO_VTK_TET10 = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 8])
 _TET4, _TET10 = 4, 11  # gmsh element type numbers
 
 from ..tolerances import P2_JACOBIAN_THRESHOLD  # noqa: E402 (defined in tolerances.py)
+from ..errors import ModalsuperError
 
 #: Options set by `session` (name → value). One thread and a fixed seed make
 #: meshes reproducible; no terminal output keeps library code quiet.
@@ -73,7 +74,7 @@ _SESSION_OPTIONS = {
 }
 
 
-class GmshUnavailableError(ImportError):
+class GmshUnavailableError(ModalsuperError, ImportError):
     """gmsh (the optional extra ``shapes``) cannot be imported; the message says how to fix it."""
 
 

@@ -24,6 +24,7 @@ from types import MappingProxyType
 from typing import Mapping
 
 import numpy as np
+from ..errors import InputError, InputKeyError, InputTypeError
 
 __all__ = ["Body", "TET10_EDGES", "FLIP_PERMUTATION", "as_body"]
 
@@ -47,7 +48,7 @@ def _frozen_map(m, dtype, *, sort=False):
     out = {}
     for name, value in dict(m or {}).items():
         if not isinstance(name, str) or not name:
-            raise TypeError(f"names must be non-empty strings, got {name!r}")
+            raise InputTypeError(f"names must be non-empty strings, got {name!r}")
         arr = np.asarray(value, dtype=dtype).ravel()
         if sort:
             arr = np.unique(arr)
@@ -98,39 +99,39 @@ class Body:
     def __post_init__(self):
         points = np.asarray(self.points)
         if points.ndim != 2 or points.shape[1] != 3:
-            raise ValueError(f"points must have shape (n_points, 3), got {points.shape}")
+            raise InputError(f"points must have shape (n_points, 3), got {points.shape}")
         if not np.issubdtype(points.dtype, np.number):
-            raise TypeError(f"points must be numeric, got dtype {points.dtype}")
+            raise InputTypeError(f"points must be numeric, got dtype {points.dtype}")
         cells = np.asarray(self.cells)
         if cells.ndim != 2 or cells.shape[1] not in (4, 10):
-            raise ValueError(
+            raise InputError(
                 f"cells must have shape (n_cells, 4) or (n_cells, 10), got {cells.shape}"
             )
         if cells.shape[0] == 0:
-            raise ValueError("cells is empty: a body needs at least one tetrahedron")
+            raise InputError("cells is empty: a body needs at least one tetrahedron")
         if not np.issubdtype(cells.dtype, np.integer):
             if not np.all(np.equal(np.mod(cells, 1), 0)):
-                raise TypeError(f"cells must hold integer indices, got dtype {cells.dtype}")
+                raise InputTypeError(f"cells must hold integer indices, got dtype {cells.dtype}")
         object.__setattr__(self, "points", _frozen(points, np.float64))
         object.__setattr__(self, "cells", _frozen(cells, np.int64))
         n, m = self.points.shape[0], self.cells.shape[0]
         if self.cells.min() < 0 or self.cells.max() >= n:
-            raise ValueError(
+            raise InputError(
                 f"cells index points outside 0..{n - 1} "
                 f"(min {self.cells.min()}, max {self.cells.max()})"
             )
         regions = _frozen_map(self.regions, np.int64, sort=True)
         for name, idx in regions.items():
             if idx.size and (idx[0] < 0 or idx[-1] >= m):
-                raise ValueError(f"region {name!r} indexes cells outside 0..{m - 1}")
+                raise InputError(f"region {name!r} indexes cells outside 0..{m - 1}")
         node_sets = _frozen_map(self.node_sets, np.int64, sort=True)
         for name, idx in node_sets.items():
             if idx.size and (idx[0] < 0 or idx[-1] >= n):
-                raise ValueError(f"node set {name!r} indexes points outside 0..{n - 1}")
+                raise InputError(f"node set {name!r} indexes points outside 0..{n - 1}")
         landmarks = _frozen_map(self.landmarks, np.float64)
         for name, x in landmarks.items():
             if x.shape != (3,) or not np.all(np.isfinite(x)):
-                raise ValueError(f"landmark {name!r} must be 3 finite coordinates, got {x}")
+                raise InputError(f"landmark {name!r} must be 3 finite coordinates, got {x}")
         object.__setattr__(self, "regions", regions)
         object.__setattr__(self, "node_sets", node_sets)
         object.__setattr__(self, "landmarks", landmarks)
@@ -170,7 +171,7 @@ class Body:
     def region_mask(self, name: str) -> np.ndarray:
         """Boolean mask over cells of region `name` (KeyError naming the known ones)."""
         if name not in self.regions:
-            raise KeyError(f"no region {name!r}; known regions: {sorted(self.regions)}")
+            raise InputKeyError(f"no region {name!r}; known regions: {sorted(self.regions)}")
         mask = np.zeros(self.n_cells, dtype=bool)
         mask[self.regions[name]] = True
         return mask
@@ -214,4 +215,4 @@ def as_body(obj) -> Body:
     body = getattr(obj, "body", None)
     if isinstance(body, Body):
         return body
-    raise TypeError(f"expected a Body or an FEModel, got {type(obj).__name__}")
+    raise InputTypeError(f"expected a Body or an FEModel, got {type(obj).__name__}")

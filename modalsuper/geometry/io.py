@@ -23,6 +23,7 @@ import numpy as np
 
 from .body import Body
 from .validate import MeshError, check_body, orient_cells
+from ..errors import InputError
 
 __all__ = ["load_mesh", "save", "FORMATS", "sidecar_path"]
 
@@ -45,7 +46,7 @@ def sidecar_path(path) -> Path:
 def _format_of(path: Path) -> str:
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None:
-        raise ValueError(
+        raise InputError(
             f"unsupported mesh file suffix {path.suffix!r} in {str(path)!r}; "
             f"supported: {sorted(FORMATS)}"
         )
@@ -88,10 +89,18 @@ def load_mesh(path, *, drop_orphans: bool = False) -> Body:
     fmt = _format_of(path)
     if path.stat().st_size == 0:
         raise MeshError(f"mesh file {str(path)!r} is empty")
+    import contextlib
+    import io as _io
+
+    said = _io.StringIO()     # meshio prints its own complaint before it raises or exits
     try:
-        mesh = meshio.read(path, file_format=fmt)
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            mesh = meshio.read(path, file_format=fmt)
     except (Exception, SystemExit) as exc:  # meshio raises many types, or even exits
-        raise MeshError(f"cannot read {str(path)!r} as {fmt}: {exc!r}") from exc
+        why = " ".join(said.getvalue().split()) or (
+            f"{type(exc).__name__}: {exc}" if not isinstance(exc, SystemExit) else "")
+        raise MeshError(f"cannot read {str(path)!r} as {fmt}"
+                        + (f" ({why})" if why else "")) from exc
 
     blocks = [(i, b) for i, b in enumerate(mesh.cells) if b.type in _TET]
     dropped = {}
@@ -209,7 +218,7 @@ def save(body: Body, path, *, msh_version: str = "4.1", binary: bool = False) ->
     path = Path(path)
     fmt = _format_of(path)
     if msh_version not in ("4.1", "2.2"):
-        raise ValueError(f"msh_version must be '4.1' or '2.2', got {msh_version!r}")
+        raise InputError(f"msh_version must be '4.1' or '2.2', got {msh_version!r}")
     ctype = "tetra" if body.order == 1 else "tetra10"
     path.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "gmsh" and msh_version == "4.1":
@@ -253,7 +262,7 @@ def _physical_tags(body: Body):
     field_data = {}
     for k, (name, idx) in enumerate(sorted(body.regions.items()), start=1):
         if np.any(tags[idx]):
-            raise ValueError(
+            raise InputError(
                 f"region {name!r} overlaps another region; .msh files hold one "
                 "physical volume per cell (use .vtu, .xdmf or .inp)"
             )
@@ -270,7 +279,7 @@ def _physical_tags(body: Body):
 def _write_msh41(body: Body, path: Path, ctype: str, binary: bool):
     """gmsh 4.1 ASCII writer: one discrete volume per physical group."""
     if binary:
-        raise ValueError("binary=True is supported for msh_version='2.2' only")
+        raise InputError("binary=True is supported for msh_version='2.2' only")
     tags, field_data = _physical_tags(body)
     gmsh_type = 4 if ctype == "tetra" else 11
     # VTK tetra10 -> gmsh: swap the last two edge nodes

@@ -75,6 +75,7 @@ __all__ = [
 from ..tolerances import LOCATE_TOL  # noqa: E402 (defined in tolerances.py)
 
 from ..tolerances import NEWTON_TOL  # noqa: E402 (defined in tolerances.py)
+from ..errors import InputError, InputTypeError, ModalsuperError
 
 #: Newton iterations per (point, cell) pair before giving up.
 NEWTON_MAXITER = 50
@@ -96,7 +97,7 @@ _N_NEAREST_FACES = 8
 _MAX_LISTED = 5
 
 
-class OutsideBodyError(ValueError):
+class OutsideBodyError(ModalsuperError, ValueError):
     """One or more query points lie outside the body.
 
     Parameters
@@ -348,7 +349,7 @@ def _index(body: Body) -> _Index:
 # -- validation -----------------------------------------------------------------
 def _check_body(body):
     if not isinstance(body, Body):
-        raise TypeError(f"body must be a modalsuper.geometry.Body, got {type(body).__name__}")
+        raise InputTypeError(f"body must be a modalsuper.geometry.Body, got {type(body).__name__}")
 
 
 def _check_points(x, name="x"):
@@ -356,17 +357,17 @@ def _check_points(x, name="x"):
     if arr.ndim == 1 and arr.shape == (3,):
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (k, 3) (or (3,) for one point), "
+        raise InputError(f"{name} must have shape (k, 3) (or (3,) for one point), "
                          f"got shape {np.shape(x)}")
     bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
     if bad.size:
-        raise ValueError(f"{name} must be finite; point {bad[0]} is {arr[bad[0]].tolist()}")
+        raise InputError(f"{name} must be finite; point {bad[0]} is {arr[bad[0]].tolist()}")
     return np.ascontiguousarray(arr)
 
 
 def _check_tol(tol):
     if isinstance(tol, bool) or not isinstance(tol, Real) or not (0.0 <= tol <= _MAX_TOL):
-        raise ValueError(f"tol must be a number in [0, {_MAX_TOL}] (barycentric units), "
+        raise InputError(f"tol must be a number in [0, {_MAX_TOL}] (barycentric units), "
                          f"got {tol!r}")
     return float(tol)
 
@@ -376,7 +377,7 @@ def _check_names(names, k):
         return None
     names = tuple(names)
     if len(names) != k:
-        raise ValueError(f"names must give one name per point ({k}), got {len(names)}")
+        raise InputError(f"names must give one name per point ({k}), got {len(names)}")
     return tuple(str(n) for n in names)
 
 
@@ -570,13 +571,13 @@ def interpolation_matrix_from(body: Body, cells, xi) -> sp.csr_matrix:
     cells = np.asarray(cells)
     xi = np.asarray(xi, dtype=np.float64)
     if cells.ndim != 1 or (cells.size and not np.issubdtype(cells.dtype, np.integer)):
-        raise ValueError(f"cells must be a 1-D integer array, got {cells!r}")
+        raise InputError(f"cells must be a 1-D integer array, got {cells!r}")
     cells = cells.astype(np.int64)
     if xi.shape != (len(cells), 3) or not np.all(np.isfinite(xi)):
-        raise ValueError(f"xi must be finite with shape (k, 3) = {(len(cells), 3)}, "
+        raise InputError(f"xi must be finite with shape (k, 3) = {(len(cells), 3)}, "
                          f"got shape {xi.shape}")
     if cells.size and (cells.min() < 0 or cells.max() >= body.n_cells):
-        raise ValueError(f"cells must index 0..{body.n_cells - 1}, got min {cells.min()}, "
+        raise InputError(f"cells must index 0..{body.n_cells - 1}, got min {cells.min()}, "
                          f"max {cells.max()}")
     k, nn = len(cells), body.cells.shape[1]
     N = shape(body.order, xi).reshape(k, 1, nn)

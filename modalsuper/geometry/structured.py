@@ -20,6 +20,7 @@ from numbers import Integral
 import numpy as np
 
 from .body import TET10_EDGES, Body
+from ..errors import InputError
 
 __all__ = ["box_mesh", "cells_in_box"]
 
@@ -48,7 +49,7 @@ _KUHN = _kuhn_tets()
 def _check_positive(name, value):
     value = float(value)
     if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a finite length > 0 in metres, got {value!r}")
+        raise InputError(f"{name} must be a finite length > 0 in metres, got {value!r}")
     return value
 
 
@@ -88,12 +89,12 @@ def box_mesh(L, b, c, n=(2, 2, 2), order=1, origin=(0.0, 0.0, 0.0)) -> Body:
         n = (n, n, n)
     n = tuple(n)
     if len(n) != 3 or not all(isinstance(k, Integral) and k >= 1 for k in n):
-        raise ValueError(f"n must be an int >= 1 or three ints >= 1, got {n!r}")
+        raise InputError(f"n must be an int >= 1 or three ints >= 1, got {n!r}")
     if order not in (1, 2):
-        raise ValueError(f"order must be 1 or 2, got {order!r}")
+        raise InputError(f"order must be 1 or 2, got {order!r}")
     origin = np.asarray(origin, dtype=np.float64)
     if origin.shape != (3,) or not np.all(np.isfinite(origin)):
-        raise ValueError(f"origin must be 3 finite coordinates in metres, got {origin!r}")
+        raise InputError(f"origin must be 3 finite coordinates in metres, got {origin!r}")
     nx, ny, nz = (int(k) for k in n)
 
     axes = [np.linspace(0.0, length, k + 1) for length, k in ((L, nx), (b, ny), (c, nz))]
@@ -148,7 +149,7 @@ def cells_in_box(body: Body, lo, hi) -> np.ndarray:
     """
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     if lo.shape != (3,) or hi.shape != (3,) or np.any(lo > hi):
-        raise ValueError(f"lo and hi must be 3 coordinates with lo <= hi, got {lo!r}, {hi!r}")
+        raise InputError(f"lo and hi must be 3 coordinates with lo <= hi, got {lo!r}, {hi!r}")
     centroid = body.points[body.vertex_cells].mean(axis=1)
     inside = np.all((centroid >= lo) & (centroid <= hi), axis=1)
     return np.flatnonzero(inside)

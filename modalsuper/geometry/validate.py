@@ -24,11 +24,12 @@ __all__ = [
 ]
 
 from ..tolerances import DEGENERATE_QUALITY  # noqa: E402 (defined in tolerances.py)
+from ..errors import ModalsuperError
 
 _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 
 
-class MeshError(ValueError):
+class MeshError(ModalsuperError, ValueError):
     """A mesh that cannot be used as an elastic body, with the reason."""
 
 

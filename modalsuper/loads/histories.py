@@ -49,9 +49,9 @@ from typing import ClassVar, Optional
 
 import numpy as np
 
-from ..validation import real_number
-
 from .. import tolerances as tol
+from ..errors import InputError, InputTypeError
+from ..validation import real_number
 
 __all__ = [
     "PiecewiseLinear", "Rectangle", "HalfSine", "Hertz", "Haversine", "Triangle", "Tabulated",
@@ -66,24 +66,24 @@ def _check_breakpoints(t, f, tname="t", fname="f"):
     t = np.array(t, dtype=np.float64, copy=True).ravel()
     f = np.array(f, dtype=np.float64, copy=True).ravel()
     if t.size < 2 or t.size != f.size:
-        raise ValueError(
+        raise InputError(
             f"{tname} and {fname} must be 1-D of the same length >= 2, got {t.size} and {f.size}")
     if not np.all(np.isfinite(t)):
-        raise ValueError(f"{tname} must be finite, got {t[~np.isfinite(t)][:3]!r}")
+        raise InputError(f"{tname} must be finite, got {t[~np.isfinite(t)][:3]!r}")
     if not np.all(np.isfinite(f)):
-        raise ValueError(f"{fname} must be finite, got {f[~np.isfinite(f)][:3]!r}")
+        raise InputError(f"{fname} must be finite, got {f[~np.isfinite(f)][:3]!r}")
     dt = np.diff(t)
     if np.any(dt < 0):
         k = int(np.flatnonzero(dt < 0)[0])
-        raise ValueError(
+        raise InputError(
             f"{tname} must be non-decreasing, but {tname}[{k + 1}]={float(t[k + 1])!r} < "
             f"{tname}[{k}]={float(t[k])!r}")
     if t[-1] == t[0]:
-        raise ValueError(f"{tname} spans no time: all values equal {float(t[0])!r}")
+        raise InputError(f"{tname} spans no time: all values equal {float(t[0])!r}")
     same = dt == 0
     if np.any(same[1:] & same[:-1]):
         k = int(np.flatnonzero(same[1:] & same[:-1])[0])
-        raise ValueError(
+        raise InputError(
             f"{tname} has three equal consecutive times at index {k} ({float(t[k])!r}); a jump is "
             "two equal times (value before, value after)")
     t.setflags(write=False)
@@ -275,7 +275,7 @@ class _Pulse:
         start = real_number(f"{cls} start", self.start, unit="s")
         duration = real_number(f"{cls} duration", self.duration, positive=True, unit="s")
         if self.impulse is None and self.peak is None:
-            raise TypeError(f"{cls} needs exactly one of impulse (N s) or peak (N), got neither")
+            raise InputTypeError(f"{cls} needs exactly one of impulse (N s) or peak (N), got neither")
         imp = None if self.impulse is None else real_number(f"{cls} impulse", self.impulse, unit="N s")
         pk = None if self.peak is None else real_number(f"{cls} peak", self.peak, unit="N")
         if imp is None:
@@ -283,7 +283,7 @@ class _Pulse:
         elif pk is None:
             pk = imp / (self.kappa * duration)
         elif not math.isclose(imp, pk * self.kappa * duration, rel_tol=1e-12, abs_tol=0.0):
-            raise ValueError(
+            raise InputError(
                 f"{cls} needs exactly one of impulse or peak: impulse={imp!r} N s and "
                 f"peak={pk!r} N disagree for duration={duration!r} s (expected impulse "
                 f"{pk * self.kappa * duration!r})")
@@ -349,18 +349,18 @@ class _Pulse:
             `Rectangle` and `Triangle` the exact breakpoints (errors 0).
         """
         if max_error is not None and n_segments is not None:
-            raise TypeError("give at most one of max_error and n_segments")
+            raise InputTypeError("give at most one of max_error and n_segments")
         if self.exact_u is not None:
             u = np.array(self.exact_u, dtype=np.float64)
             return self._finish(u, self.shape(u), 0.0)
         if n_segments is not None:
             if isinstance(n_segments, bool) or int(n_segments) != n_segments or n_segments < 1:
-                raise ValueError(f"n_segments must be a positive integer, got {n_segments!r}")
+                raise InputError(f"n_segments must be a positive integer, got {n_segments!r}")
             return _pl_cached(self, None, int(n_segments))
         tol_ = tol.PL_MAX_ERROR if max_error is None else real_number("max_error", max_error,
                                                                   positive=True)
         if tol_ < 1e-13:
-            raise ValueError(f"max_error must be >= 1e-13 (float64 limit), got {max_error!r}")
+            raise InputError(f"max_error must be >= 1e-13 (float64 limit), got {max_error!r}")
         return _pl_cached(self, tol_, None)
 
     def _compute_pl(self, tol_, n_segments):
@@ -386,7 +386,7 @@ class _Pulse:
         t = self.start + u * self.duration
         t[-1] = self.end
         if np.any(np.diff(t) <= 0) and self.exact_u is None:
-            raise ValueError(
+            raise InputError(
                 f"{type(self).__name__}: duration={self.duration!r} s is too short relative to "
                 f"start={self.start!r} s for float64 breakpoints; shift the time origin")
         f = self.peak * g
@@ -520,7 +520,7 @@ def history(shape: str, start: float, duration: float, *, impulse=None, peak=Non
     2.0
     """
     if shape not in SHAPES:
-        raise ValueError(f"shape must be one of {sorted(SHAPES)}, got {shape!r}")
+        raise InputError(f"shape must be one of {sorted(SHAPES)}, got {shape!r}")
     return SHAPES[shape](start, duration, impulse=impulse, peak=peak)
 
 
@@ -564,15 +564,15 @@ class Tabulated:
         pk = None if self.peak is None else real_number("Tabulated peak", self.peak, unit="N")
         if imp is not None:
             if raw.impulse == 0:
-                raise ValueError("Tabulated impulse given but the table integrates to 0")
+                raise InputError("Tabulated impulse given but the table integrates to 0")
             f = f * (imp / raw.impulse)
         elif pk is not None:
             if raw.peak == 0:
-                raise ValueError("Tabulated peak given but the table is all zeros")
+                raise InputError("Tabulated peak given but the table is all zeros")
             f = f * (pk / raw.peak)
         pl = PiecewiseLinear(t, f)
         if imp is not None and pk is not None and not math.isclose(pl.peak, pk, rel_tol=1e-12):
-            raise ValueError(
+            raise InputError(
                 f"Tabulated needs at most one of impulse or peak: impulse={imp!r} N s gives "
                 f"peak {pl.peak!r} N, not {pk!r}")
         object.__setattr__(self, "times", pl.t)

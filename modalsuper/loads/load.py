@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .histories import _HISTORY_TYPES
+from ..errors import InputError, InputTypeError
 
 __all__ = ["Load"]
 
@@ -44,11 +45,11 @@ class Load:
     def __post_init__(self):
         F = np.array(self.F, dtype=np.float64, copy=True)
         if F.ndim != 1 or F.size == 0 or not np.all(np.isfinite(F)):
-            raise ValueError(f"Load F must be a finite 1-D array (n_dofs,), got shape {F.shape}")
+            raise InputError(f"Load F must be a finite 1-D array (n_dofs,), got shape {F.shape}")
         F.setflags(write=False)
         object.__setattr__(self, "F", F)
         if not isinstance(self.history, _HISTORY_TYPES):
-            raise TypeError(
+            raise InputTypeError(
                 "Load history must be Rectangle, HalfSine, Hertz, Haversine, Triangle, "
                 f"Tabulated or PiecewiseLinear, got {type(self.history).__name__}")
 
@@ -65,7 +66,7 @@ class Load:
         history : a history (see the class docstring)
         """
         if not hasattr(spatial, "force_vector"):
-            raise TypeError(f"spatial must be a PointForce, NodeSetForce or PatchTraction, "
+            raise InputTypeError(f"spatial must be a PointForce, NodeSetForce or PatchTraction, "
                             f"got {type(spatial).__name__}")
         return cls(spatial.force_vector(body, direction), history)
 

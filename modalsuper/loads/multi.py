@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from ..errors import InputError
 
 __all__ = ["ForceHistories"]
 
@@ -51,21 +52,21 @@ class ForceHistories:
         F = sp.csc_matrix(self.F, dtype=np.float64) if sp.issparse(self.F) else sp.csc_matrix(
             np.atleast_2d(np.asarray(self.F, dtype=np.float64)))
         if F.shape[0] == 0 or F.shape[1] == 0 or not np.all(np.isfinite(F.data)):
-            raise ValueError(f"ForceHistories F must be finite, shape (n_dofs, n_c), got {F.shape}")
+            raise InputError(f"ForceHistories F must be finite, shape (n_dofs, n_c), got {F.shape}")
         t = np.array(self.t, dtype=np.float64, copy=True)
         f = np.array(self.f, dtype=np.float64, copy=True)
         if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
-            raise ValueError(f"ForceHistories t must be finite, 1-D with at least 2 times, "
+            raise InputError(f"ForceHistories t must be finite, 1-D with at least 2 times, "
                              f"got shape {t.shape}")
         if np.any(np.diff(t) < 0):
             k = int(np.flatnonzero(np.diff(t) < 0)[0])
-            raise ValueError(f"ForceHistories t must be non-decreasing, got t[{k}]={float(t[k])!r} > "
+            raise InputError(f"ForceHistories t must be non-decreasing, got t[{k}]={float(t[k])!r} > "
                              f"t[{k + 1}]={float(t[k + 1])!r}")
         if t[0] < 0:
-            raise ValueError(f"ForceHistories t must start at t >= 0 (the initial conditions are "
+            raise InputError(f"ForceHistories t must start at t >= 0 (the initial conditions are "
                              f"at t = 0), got t[0]={float(t[0])!r}")
         if f.shape != (F.shape[1], t.size) or not np.all(np.isfinite(f)):
-            raise ValueError(f"ForceHistories f must be finite, shape (n_c, K) = "
+            raise InputError(f"ForceHistories f must be finite, shape (n_c, K) = "
                              f"({F.shape[1]}, {t.size}), got {f.shape}")
         for a in (t, f):
             a.setflags(write=False)

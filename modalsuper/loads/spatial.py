@@ -17,6 +17,7 @@ from ..geometry.body import TET10_EDGES, as_body
 from ..geometry.validate import boundary_faces
 from ..geometry.locate import locate_points
 from ..geometry.shape_functions import shape
+from ..errors import InputError, InputKeyError
 
 __all__ = ["PointForce", "NodeSetForce", "PatchTraction", "direction_vector"]
 
@@ -42,10 +43,10 @@ def direction_vector(direction) -> np.ndarray:
     """
     d = np.asarray(direction, dtype=np.float64)
     if d.shape != (3,) or not np.all(np.isfinite(d)):
-        raise ValueError(f"direction must be 3 finite numbers, got {direction!r}")
+        raise InputError(f"direction must be 3 finite numbers, got {direction!r}")
     n = float(np.linalg.norm(d))
     if n == 0.0:
-        raise ValueError(f"direction must be non-zero, got {direction!r}")
+        raise InputError(f"direction must be non-zero, got {direction!r}")
     return d / n
 
 
@@ -109,16 +110,16 @@ def _face_integrals(body):
 def _node_set(body, node_set, what):
     if isinstance(node_set, str):
         if node_set not in body.node_sets:
-            raise KeyError(f"{what}: no node set {node_set!r}; the body has "
+            raise InputKeyError(f"{what}: no node set {node_set!r}; the body has "
                            f"{sorted(body.node_sets)}")
         idx = body.node_sets[node_set]
     else:
         idx = np.unique(np.asarray(node_set, dtype=np.int64).ravel())
         if idx.size and (idx[0] < 0 or idx[-1] >= body.n_points):
-            raise ValueError(f"{what}: node indices must be in 0..{body.n_points - 1}, got "
+            raise InputError(f"{what}: node indices must be in 0..{body.n_points - 1}, got "
                              f"min {idx[0]}, max {idx[-1]}")
     if idx.size == 0:
-        raise ValueError(f"{what}: the node set {node_set!r} is empty")
+        raise InputError(f"{what}: the node set {node_set!r} is empty")
     mask = np.zeros(body.n_points, dtype=bool)
     mask[idx] = True
     return mask
@@ -182,7 +183,7 @@ class PointForce(_Spatial):
     def __post_init__(self):
         p = np.asarray(self.point, dtype=np.float64)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"PointForce point must be 3 finite coordinates in m, "
+            raise InputError(f"PointForce point must be 3 finite coordinates in m, "
                              f"got {self.point!r}")
         object.__setattr__(self, "point", tuple(float(v) for v in p))
 
@@ -257,7 +258,7 @@ class NodeSetForce(_Spatial):
         total = w.sum()
         area = I[touch].sum()
         if not touch.any() or not total > 1e-12 * max(area, 1e-300):
-            raise ValueError(
+            raise InputError(
                 f"NodeSetForce: the node set {self.node_set!r} has no surface weight "
                 f"({int(touch.sum())} boundary faces touch it, consistent weight {total:.3g} "
                 "m^2); include edge nodes of P2 faces or use PatchTraction")
@@ -300,7 +301,7 @@ class PatchTraction(_Spatial):
         nodes, I = _face_integrals(body)
         full = mask[nodes].all(axis=1)
         if not full.any():
-            raise ValueError(
+            raise InputError(
                 f"PatchTraction: no boundary face has all its nodes in the node set "
                 f"{self.patch!r} ({int(mask.sum())} nodes)")
         return nodes[full], I[full]

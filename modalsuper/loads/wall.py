@@ -16,6 +16,7 @@ from .histories import SHAPES
 from .load import Load
 from ..geometry.body import as_body
 from .spatial import PatchTraction
+from ..errors import InputError, InputKeyError, InputTypeError
 
 __all__ = ["WallImpact"]
 
@@ -72,16 +73,16 @@ class WallImpact:
                                                 unit="m/s"))
         e = real_number("WallImpact restitution", self.restitution)
         if not 0.0 <= e <= 1.0:
-            raise ValueError(f"WallImpact restitution must be in [0, 1], got {self.restitution!r}")
+            raise InputError(f"WallImpact restitution must be in [0, 1], got {self.restitution!r}")
         object.__setattr__(self, "restitution", e)
         if self.duration is not None:
             object.__setattr__(self, "duration", real_number("WallImpact duration", self.duration,
                                                        positive=True, unit="s"))
         if self.shape not in SHAPES:
-            raise ValueError(f"WallImpact shape must be one of {sorted(SHAPES)}, "
+            raise InputError(f"WallImpact shape must be one of {sorted(SHAPES)}, "
                              f"got {self.shape!r}")
         if not isinstance(self.patch, str) or not self.patch:
-            raise TypeError(f"WallImpact patch must be a node-set name, got {self.patch!r}")
+            raise InputTypeError(f"WallImpact patch must be a node-set name, got {self.patch!r}")
 
     @staticmethod
     def default_duration(model) -> float:
@@ -127,7 +128,7 @@ class WallImpact:
         """
         body = as_body(model)
         if self.patch not in body.node_sets:
-            raise KeyError(f"WallImpact patch {self.patch!r} is not a node set of the body; "
+            raise InputKeyError(f"WallImpact patch {self.patch!r} is not a node set of the body; "
                            f"it has {sorted(body.node_sets)}")
         duration = self.duration if self.duration is not None else self.default_duration(model)
         hist = SHAPES[self.shape](0.0, duration, impulse=self.impulse(model))

@@ -24,6 +24,7 @@ import weakref
 
 import numpy as np
 import scipy.sparse as sp
+from ..errors import InputError, InputTypeError
 
 __all__ = ["SparseProduct"]
 
@@ -95,9 +96,9 @@ class SparseProduct:
 
     def __init__(self, A, *, backend=None, block=8):
         if not sp.issparse(A):
-            raise TypeError(f"A must be a scipy sparse matrix, got {type(A).__name__}")
+            raise InputTypeError(f"A must be a scipy sparse matrix, got {type(A).__name__}")
         if backend not in (None, "mkl", "scipy"):
-            raise ValueError(f"backend must be None, 'mkl' or 'scipy', got {backend!r}")
+            raise InputError(f"backend must be None, 'mkl' or 'scipy', got {backend!r}")
         A = sp.csr_matrix(A, dtype=np.float64)  # may share the caller's arrays:
         if not A.has_sorted_indices:            # sort a copy, never the caller's matrix
             A = A.sorted_indices()
@@ -106,7 +107,7 @@ class SparseProduct:
         lib = _mkl_spblas() if backend != "scipy" else None
         fits = A.nnz < 2 ** 31 and max(A.shape) < 2 ** 31
         if backend == "mkl" and (lib is None or not fits):
-            raise ValueError("backend='mkl' needs MKL (the 'fast' extra) and 32-bit indices")
+            raise InputError("backend='mkl' needs MKL (the 'fast' extra) and 32-bit indices")
         self.backend = "mkl" if lib is not None and fits else "scipy"
         if self.backend == "mkl":
             self._init_mkl(lib, A, int(block))
@@ -144,12 +145,12 @@ class SparseProduct:
         """
         X = np.asarray(X, dtype=np.float64)
         if X.ndim not in (1, 2) or X.shape[0] != self.shape[1]:
-            raise ValueError(f"X must have shape ({self.shape[1]},) or ({self.shape[1]}, k), "
+            raise InputError(f"X must have shape ({self.shape[1]},) or ({self.shape[1]}, k), "
                              f"got {X.shape}")
         X2 = X.reshape(X.shape[0], -1)
         k = X2.shape[1]
         if out is not None and out.shape != (self.shape[0], k):
-            raise ValueError(f"out must have shape {(self.shape[0], k)}, got {out.shape}")
+            raise InputError(f"out must have shape {(self.shape[0], k)}, got {out.shape}")
         if self.backend == "scipy" or k <= 1:
             Y = self._A @ X2
         else:

@@ -31,9 +31,10 @@ log = logging.getLogger(__name__)
 #: Columns of the effective-mass table: translations and rotations about
 #: the centre of mass.
 from ..conventions import MOTIONS as DIRECTIONS  # noqa: E402
+from ..errors import InputError, InputTypeError, ModalsuperError
 
 
-class ModalError(ValueError):
+class ModalError(ModalsuperError, ValueError):
     """The eigen-problem does not have the structure a free body must have."""
 
 
@@ -131,15 +132,15 @@ def mode_positions(basis, modes):
     numbers = np.asarray(getattr(basis, "mode_numbers", np.arange(1, n + 1)))
     want = np.asarray(modes)
     if want.ndim != 1 or not np.issubdtype(want.dtype, np.integer):
-        raise TypeError(f"modes must be a 1-D sequence of mode numbers (ints, from 1), "
+        raise InputTypeError(f"modes must be a 1-D sequence of mode numbers (ints, from 1), "
                         f"got {modes!r}")
     if np.unique(want).size != want.size:
-        raise ValueError(f"modes has repeated mode numbers: {modes!r}")
+        raise InputError(f"modes has repeated mode numbers: {modes!r}")
     pos = {int(m): i for i, m in enumerate(numbers)}
     missing = [int(m) for m in want if int(m) not in pos]
     if missing:
         have = f"{int(numbers.min())}..{int(numbers.max())}" if n else "none"
-        raise ValueError(f"modes {missing[:5]} are not in the basis (mode numbers {have})")
+        raise InputError(f"modes {missing[:5]} are not in the basis (mode numbers {have})")
     return np.array([pos[int(m)] for m in want], dtype=np.int64)
 
 
@@ -255,9 +256,9 @@ class ModalBasis:
         ModalBasis
         """
         if (n_modes is None) == (f_max is None):
-            raise ValueError("give exactly one of n_modes and f_max")
+            raise InputError("give exactly one of n_modes and f_max")
         if method not in ("auto", "arpack", "block"):
-            raise ValueError(f'method must be "auto", "arpack" or "block", got {method!r}')
+            raise InputError(f'method must be "auto", "arpack" or "block", got {method!r}')
         n_free = model.n_q
         phi0, labels = rigid_basis(model)
         n_rigid = phi0.shape[1]
@@ -266,16 +267,16 @@ class ModalBasis:
             max_modes = n_free - n_rigid
         if n_modes is not None:
             if int(n_modes) != n_modes or n_modes < 1:
-                raise ValueError(f"n_modes must be a positive integer, got {n_modes!r}")
+                raise InputError(f"n_modes must be a positive integer, got {n_modes!r}")
             if n_modes > max_modes:
-                raise ValueError(
+                raise InputError(
                     f"n_modes={n_modes} is more than this model allows: it has {n_free} "
                     f"free DOFs, {n_rigid} rigid, so at most {max_modes} elastic modes "
                     "can be computed (use a finer mesh or fewer modes)"
                 )
         else:
             if not np.isfinite(f_max) or f_max <= 0:
-                raise ValueError(f"f_max must be a positive frequency in Hz, got {f_max!r}")
+                raise InputError(f"f_max must be a positive frequency in Hz, got {f_max!r}")
         say = progress or (lambda msg: None)
         timings = {}
         t0 = time.perf_counter()
@@ -301,7 +302,7 @@ class ModalBasis:
             sigma = -tol.SHIFT_FRACTION * _lowest_estimate(model, K, M, q0, lam_scale)
         else:
             if shift_hz <= 0:
-                raise ValueError(f"shift_hz must be positive, got {shift_hz!r}")
+                raise InputError(f"shift_hz must be positive, got {shift_hz!r}")
             sigma = -(2 * np.pi * shift_hz) ** 2
         say(f"factorising K - sigma M ({K.shape[0]} DOFs)")
         t0 = time.perf_counter()
@@ -363,7 +364,7 @@ class ModalBasis:
                 k = min(2 * k, max_modes)
             keep = vals <= lam_max
             if not keep.any():
-                raise ValueError(
+                raise InputError(
                     f"f_max={f_max} Hz holds no elastic mode: the lowest is "
                     f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz"
                 )
@@ -432,7 +433,7 @@ class ModalBasis:
         elif f_max is not None:
             keep = vals <= (2 * np.pi * f_max) ** 2
             if not keep.any():
-                raise ValueError(
+                raise InputError(
                     f"f_max={f_max} Hz holds no elastic mode: the lowest is "
                     f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz")
             vals, vecs = vals[keep], vecs[:, keep]
@@ -496,16 +497,16 @@ class ModalBasis:
     def truncated(self, n: int) -> "ModalBasis":
         """The first `n` elastic modes (H0 kept)."""
         if int(n) != n or not 0 <= n <= self.n_modes:
-            raise ValueError(f"n must be an integer in 0..{self.n_modes}, got {n!r}")
+            raise InputError(f"n must be an integer in 0..{self.n_modes}, got {n!r}")
         return self._select(slice(0, int(n)))
 
     def band(self, f_lo: float, f_hi: float) -> "ModalBasis":
         """Elastic modes with ``f_lo <= freq <= f_hi`` (Hz); H0 kept."""
         if not f_lo <= f_hi:
-            raise ValueError(f"band needs f_lo <= f_hi, got f_lo={f_lo!r}, f_hi={f_hi!r}")
+            raise InputError(f"band needs f_lo <= f_hi, got f_lo={f_lo!r}, f_hi={f_hi!r}")
         sel = np.flatnonzero((self.freq >= f_lo) & (self.freq <= f_hi))
         if sel.size == 0:
-            raise ValueError(
+            raise InputError(
                 f"the band [{f_lo}, {f_hi}] Hz holds no mode; modes span "
                 f"{self.freq[0]:.6g}..{self.freq[-1]:.6g} Hz"
             )

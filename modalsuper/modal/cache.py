@@ -28,6 +28,7 @@ import numpy as np
 
 from ..cache import atomic_path, cache_dir as _cache_root, content_hash
 from .basis import ModalBasis
+from ..errors import InputError, ModalsuperWarning
 
 __all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "model_fingerprint",
            "FORMAT_VERSION", "CacheWarning"]
@@ -39,7 +40,7 @@ log = logging.getLogger(__name__)
 FORMAT_VERSION = 2
 
 
-class CacheWarning(UserWarning):
+class CacheWarning(ModalsuperWarning):
     """A cache file could not be used (it is recomputed)."""
 
 
@@ -96,12 +97,12 @@ def load_basis(path, key: str) -> ModalBasis:
 
     with h5py.File(path, "r") as f:
         if int(f.attrs["format_version"]) != FORMAT_VERSION:
-            raise ValueError(f"format version {f.attrs['format_version']} != {FORMAT_VERSION}")
+            raise InputError(f"format version {f.attrs['format_version']} != {FORMAT_VERSION}")
         if f.attrs["key"] != key:
-            raise ValueError(f"the file holds the basis for key {f.attrs['key']}, not {key}")
+            raise InputError(f"the file holds the basis for key {f.attrs['key']}, not {key}")
         arrays = [np.asarray(f[name]) for name in ("omega", "phi", "phi0", "mode_numbers")]
         if _checksum(arrays, f.attrs) != f.attrs["checksum"]:
-            raise ValueError("checksum mismatch: the stored arrays or attributes are corrupted")
+            raise InputError("checksum mismatch: the stored arrays or attributes are corrupted")
         labels = tuple(json.loads(f.attrs["rigid_labels"]))
         info = json.loads(f.attrs["info"])
     info["cache"] = str(path)

@@ -81,6 +81,7 @@ from scipy.linalg.blas import dgemm as _gemm, dtrsm as _trsm
 from ._sparse_product import SparseProduct
 from ..tolerances import (CHOLQR_ONE_PASS_COND, PAIR_LOSS_LIMIT, REPEAT_PASS_RATIO,
                          SKIP_CHECK_ABOVE, TENTATIVE_MASS_REUSE)
+from ..errors import InputError
 
 __all__ = ["block_lanczos", "LanczosBreakdown"]
 
@@ -211,7 +212,7 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     b = int(block)
     r = 0 if deflate is None else deflate.shape[1]
     if n_wanted < 1 or n_wanted > n - r - 2 * b:
-        raise ValueError(f"n_wanted must be between 1 and {n - r - 2 * b} for this problem, got {n_wanted}")
+        raise InputError(f"n_wanted must be between 1 and {n - r - 2 * b} for this problem, got {n_wanted}")
     max_dim = int(min(max_dim or 8 * n_wanted + 20 * b, n - r - 2 * b))
     mass = SparseProduct(M, block=b)
     if deflate is not None:
@@ -237,10 +238,10 @@ def block_lanczos(solve, M, n_wanted, *, sigma, deflate=None, block=16, tol=1e-1
     if start is not None:
         start = np.asarray(start, dtype=np.float64).reshape(n, -1)
         if start.shape[1] > b:
-            raise ValueError(f"start has {start.shape[1]} columns, more than block={b}")
+            raise InputError(f"start has {start.shape[1]} columns, more than block={b}")
         scale = np.abs(start).max(axis=0)
         if not (np.all(np.isfinite(start)) and np.all(scale > 0)):
-            raise ValueError("start must be finite and have no zero column")
+            raise InputError("start must be finite and have no zero column")
         W[:, :start.shape[1]] = start / scale
     W = project(W, passes=2)
     W, MW, _ = _cholesky_qr(W, mass(W))

@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sensors import COMPONENTS, Signals
+from ..errors import InputError, InputKeyError, InputTypeError
 
 __all__ = [
     "COMPONENT_COLORS",
@@ -101,7 +102,7 @@ def _check_ax(ax, name):
     from matplotlib.axes import Axes
 
     if not isinstance(ax, Axes):
-        raise TypeError(f"{name} must be a matplotlib Axes or None, got {type(ax).__name__}")
+        raise InputTypeError(f"{name} must be a matplotlib Axes or None, got {type(ax).__name__}")
     return ax
 
 
@@ -109,18 +110,18 @@ def _array(x, name, ndim_options, what):
     try:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of numbers ({what}), got {x!r}") from None
+        raise InputError(f"{name} must be an array of numbers ({what}), got {x!r}") from None
     if a.ndim not in ndim_options:
-        raise ValueError(f"{name} must have shape {what}, got shape {a.shape}")
+        raise InputError(f"{name} must have shape {what}, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite ({what})")
+        raise InputError(f"{name} must be finite ({what})")
     return a
 
 
 def _time(t, name="t"):
     t = _array(t, name, (1,), "(n_t,) in seconds")
     if t.size < 1:
-        raise ValueError(f"{name} must not be empty")
+        raise InputError(f"{name} must not be empty")
     return t
 
 
@@ -168,10 +169,10 @@ def plot_signals(signals: Signals, name: str, *, ax=None):
     'velocity (m/s)'
     """
     if not isinstance(signals, Signals):
-        raise TypeError(f"signals must be a modalsuper.sensors.Signals, "
+        raise InputTypeError(f"signals must be a modalsuper.sensors.Signals, "
                         f"got {type(signals).__name__}")
     if name not in signals.names:
-        raise KeyError(f"name: no sensor {name!r}; sensors: {list(signals.names)}")
+        raise InputKeyError(f"name: no sensor {name!r}; sensors: {list(signals.names)}")
     fig, ax = _new_axes(ax, (7.0, 3.5))
     _components(ax, signals.t, signals[name])
     ax.set_xlabel("time (s)")
@@ -256,13 +257,13 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
     ['time (s), first 10 s', 'time (s), whole record (min/max envelope)']
     """
     if not isinstance(signals, Signals):
-        raise TypeError(f"signals must be a modalsuper.sensors.Signals, "
+        raise InputTypeError(f"signals must be a modalsuper.sensors.Signals, "
                         f"got {type(signals).__name__}")
     if name not in signals.names:
-        raise KeyError(f"name: no sensor {name!r}; sensors: {list(signals.names)}")
+        raise InputKeyError(f"name: no sensor {name!r}; sensors: {list(signals.names)}")
     t_detail = float(t_detail)
     if not t_detail > signals.t[0]:
-        raise ValueError(f"t_detail must be after the first sample {signals.t[0]!r} s, "
+        raise InputError(f"t_detail must be after the first sample {signals.t[0]!r} s, "
                          f"got {t_detail!r}")
     fig, (a1, a2) = _figure((7.5, 5.0), 2)
     y = signals[name]
@@ -292,10 +293,10 @@ def _mode_label(m, name):
     if isinstance(m, (Integral, np.integer)) or (isinstance(m, Real) and float(m).is_integer()):
         k = int(m)
         if k < 0:
-            raise ValueError(f"{name} must hold mode numbers >= 1, or 0/None for unmatched, "
+            raise InputError(f"{name} must hold mode numbers >= 1, or 0/None for unmatched, "
                              f"got {m!r}")
         return "?" if k == 0 else f"mode {k}"
-    raise ValueError(f"{name} must hold integer mode numbers or None, got {m!r}")
+    raise InputError(f"{name} must hold integer mode numbers or None, got {m!r}")
 
 
 def group_labels(peaks_hz, matched_modes, min_gap_hz):
@@ -406,19 +407,19 @@ def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title
     freq = _array(freq, "freq", (1,), "(n_f,) in Hz")
     amp = _array(amp, "amp", (1, 2), "(n_f,) or (3, n_f)")
     if amp.shape[-1] != freq.size or (amp.ndim == 2 and amp.shape[0] != 3):
-        raise ValueError(f"amp must have shape (n_f,) or (3, n_f) with n_f = {freq.size}, "
+        raise InputError(f"amp must have shape (n_f,) or (3, n_f) with n_f = {freq.size}, "
                          f"got {amp.shape}")
     if freq.size < 2 or np.any(np.diff(freq) <= 0):
-        raise ValueError("freq must hold at least 2 strictly increasing frequencies (Hz)")
+        raise InputError("freq must hold at least 2 strictly increasing frequencies (Hz)")
     peaks = _array(peaks_hz, "peaks_hz", (1,), "(n_peaks,) in Hz")
     modes = list(matched_modes) if matched_modes is not None else []
     if modes and len(modes) != peaks.size:
-        raise ValueError(f"matched_modes must be empty or have one entry per peak "
+        raise InputError(f"matched_modes must be empty or have one entry per peak "
                          f"({peaks.size}), got {len(modes)}")
     labels = [_mode_label(m, "matched_modes") for m in modes]
     if f_max is not None:
         if not isinstance(f_max, Real) or not np.isfinite(f_max) or f_max <= 0:
-            raise ValueError(f"f_max must be a positive frequency in Hz or None, got {f_max!r}")
+            raise InputError(f"f_max must be a positive frequency in Hz or None, got {f_max!r}")
         f_max = float(f_max)
 
     fig, ax = _new_axes(ax, (7.0, 3.5))
@@ -507,9 +508,9 @@ def plot_frequency_table(freq_hz, *, n=100, ax=None):
     """
     f = _array(freq_hz, "freq_hz", (1,), "(n_modes,) in Hz")
     if f.size == 0:
-        raise ValueError("freq_hz must not be empty")
+        raise InputError("freq_hz must not be empty")
     if isinstance(n, bool) or not isinstance(n, (Integral, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+        raise InputError(f"n must be a positive integer, got {n!r}")
     k = min(int(n), f.size)
     fig, ax = _new_axes(ax, (7.0, 3.5))
     modes = np.arange(1, k + 1)
@@ -567,7 +568,7 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
     n_t = t.size
     e = _array(energy, "energy", (1,), f"(n_t,) = ({n_t},) in J")
     if e.shape != (n_t,):
-        raise ValueError(f"energy must have shape (n_t,) = ({n_t},), got {e.shape}")
+        raise InputError(f"energy must have shape (n_t,) = ({n_t},), got {e.shape}")
     panels = [("momentum", momentum, "linear momentum (kg m/s)")]
     if angular_momentum is not None:
         panels.append(("angular_momentum", angular_momentum, "angular momentum (kg m²/s)"))
@@ -575,15 +576,15 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
     for name, x, label in panels:
         a = _array(x, name, (2,), f"(3, n_t) = (3, {n_t})")
         if a.shape != (3, n_t):
-            raise ValueError(f"{name} must have shape (3, n_t) = (3, {n_t}), got {a.shape}")
+            raise InputError(f"{name} must have shape (3, n_t) = (3, {n_t}), got {a.shape}")
         data.append((a, label))
     if pulse is not None:
         try:
             t0, t1 = (float(v) for v in pulse)
         except (TypeError, ValueError):
-            raise ValueError(f"pulse must be a pair (t0, t1) in seconds, got {pulse!r}") from None
+            raise InputError(f"pulse must be a pair (t0, t1) in seconds, got {pulse!r}") from None
         if not (np.isfinite(t0) and np.isfinite(t1) and t0 <= t1):
-            raise ValueError(f"pulse must be finite times with t0 <= t1, got {pulse!r}")
+            raise InputError(f"pulse must be finite times with t0 <= t1, got {pulse!r}")
     n_panels = 1 + len(data)
 
     if ax is None:
@@ -593,7 +594,7 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
     else:
         axes = [ax] if not isinstance(ax, (list, tuple, np.ndarray)) else list(np.ravel(ax))
         if len(axes) != n_panels:
-            raise ValueError(f"ax must hold {n_panels} axes (energy, momentum"
+            raise InputError(f"ax must hold {n_panels} axes (energy, momentum"
                              f"{', angular momentum' if n_panels == 3 else ''}), got {len(axes)}")
         for i, a in enumerate(axes):
             _check_ax(a, f"ax[{i}]")
@@ -692,7 +693,7 @@ def plot_contact(t, force, t_energy, energies, *, title=None):
     """
     t, force, te = (np.asarray(a, dtype=np.float64) for a in (t, force, t_energy))
     if t.shape != force.shape or t.ndim != 1:
-        raise ValueError(f"t and force must be 1-D of one shape, got {t.shape} and {force.shape}")
+        raise InputError(f"t and force must be 1-D of one shape, got {t.shape} and {force.shape}")
     fig, (a1, a2) = _figure((7.0, 4.6), 2)
     a1.sharex(a2)
     a1.plot(t, force, color="black", lw=1.0)
@@ -701,7 +702,7 @@ def plot_contact(t, force, t_energy, energies, *, title=None):
     for name, e in energies.items():
         e = np.asarray(e, dtype=np.float64)
         if e.shape != te.shape:
-            raise ValueError(f"energy {name!r} has shape {e.shape}, t_energy {te.shape}")
+            raise InputError(f"energy {name!r} has shape {e.shape}, t_energy {te.shape}")
         a2.plot(te, e, lw=1.0, label=name.replace("_", " "))
         total = total + e
     a2.plot(te, total, color="black", lw=1.2, ls="--", label="total")
@@ -740,13 +741,13 @@ def save_figure(fig, path, *, dpi=100) -> Path:
     from matplotlib.figure import Figure
 
     if not isinstance(fig, Figure):
-        raise TypeError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
+        raise InputTypeError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
     path = Path(path)
     fmt = _FORMATS.get(path.suffix.lower())
     if fmt is None:
-        raise ValueError(f"path must end in one of {sorted(_FORMATS)}, got {str(path)!r}")
+        raise InputError(f"path must end in one of {sorted(_FORMATS)}, got {str(path)!r}")
     if isinstance(dpi, bool) or not isinstance(dpi, Real) or not np.isfinite(dpi) or dpi <= 0:
-        raise ValueError(f"dpi must be a positive number, got {dpi!r}")
+        raise InputError(f"dpi must be a positive number, got {dpi!r}")
     if fig.canvas is None or type(fig.canvas).__name__ == "FigureCanvasBase":
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 

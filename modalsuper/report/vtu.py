@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from ..errors import InputError
 
 __all__ = ["write_modes_vtu"]
 
@@ -37,10 +38,10 @@ def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
 
     path = Path(path)
     if path.suffix.lower() != ".vtu":
-        raise ValueError(f"path must end in .vtu, got {str(path)!r}")
+        raise InputError(f"path must end in .vtu, got {str(path)!r}")
     n = body.n_points
     if basis.phi.shape[0] != 3 * n:
-        raise ValueError(
+        raise InputError(
             f"the basis has {basis.phi.shape[0]} DOFs but the body has 3 * {n} = {3 * n}"
         )
     data = {}

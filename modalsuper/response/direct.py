@@ -132,34 +132,35 @@ from ..tolerances import CD_SAFETY  # noqa: E402 (defined in tolerances.py)
 POWER_ITERATIONS = 60
 
 from ..tolerances import REPRESENT_RTOL  # noqa: E402 (defined in tolerances.py)
+from ..errors import InputError, InputTypeError, ModalsuperError
 
 
-class StabilityError(ValueError):
+class StabilityError(ModalsuperError, ValueError):
     """The time step exceeds the stability limit of the explicit scheme."""
 
 
 # -- validation helpers ---------------------------------------------------------------
 def _positive_real(name, value, unit=""):
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a real number{unit and ' in ' + unit}, got {value!r}")
+        raise InputTypeError(f"{name} must be a real number{unit and ' in ' + unit}, got {value!r}")
     v = float(value)
     if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be finite and > 0{unit and ' ' + unit}, got {value!r}")
+        raise InputError(f"{name} must be finite and > 0{unit and ' ' + unit}, got {value!r}")
     return v
 
 
 def _positive_int(name, value):
     if isinstance(value, bool) or not isinstance(value, (Integral, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        raise InputError(f"{name} must be an integer >= 1, got {value!r}")
     return int(value)
 
 
 def _method_name(method):
     if not isinstance(method, str):
-        raise TypeError(f"method must be a string, one of {METHODS}, got {method!r}")
+        raise InputTypeError(f"method must be a string, one of {METHODS}, got {method!r}")
     m = _ALIASES.get(method.lower(), method.lower())
     if m not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        raise InputError(f"method must be one of {METHODS}, got {method!r}")
     return m
 
 
@@ -192,7 +193,7 @@ def method_parameters(method, rho_inf=None) -> dict:
     m = _method_name(method)
     if m in ("newmark", "central-difference"):
         if rho_inf is not None:
-            raise TypeError(f"rho_inf applies to 'hht' and 'generalized-alpha', not {m!r}")
+            raise InputTypeError(f"rho_inf applies to 'hht' and 'generalized-alpha', not {m!r}")
         if m == "newmark":
             return dict(method=m, alpha_m=0.0, alpha_f=0.0, beta=0.25, gamma=0.5, rho_inf=1.0)
         return dict(method=m, alpha_m=0.0, alpha_f=0.0, beta=0.0, gamma=0.5, rho_inf=None)
@@ -200,10 +201,10 @@ def method_parameters(method, rho_inf=None) -> dict:
     if rho_inf is None:
         rho_inf = 0.9 if m == "hht" else 0.8
     if isinstance(rho_inf, bool) or not isinstance(rho_inf, (Real, np.floating, np.integer)):
-        raise TypeError(f"rho_inf must be a real number in [{lo}, 1], got {rho_inf!r}")
+        raise InputTypeError(f"rho_inf must be a real number in [{lo}, 1], got {rho_inf!r}")
     r = float(rho_inf)
     if not lo <= r <= 1.0:
-        raise ValueError(f"rho_inf must be in [{lo}, 1] for {m!r}, got {rho_inf!r}")
+        raise InputError(f"rho_inf must be in [{lo}, 1] for {m!r}, got {rho_inf!r}")
     if m == "hht":
         af = (1.0 - r) / (1.0 + r)
         return dict(method=m, alpha_m=0.0, alpha_f=af, beta=0.25 * (1.0 + af) ** 2,
@@ -272,7 +273,7 @@ def estimate_omega_max(model, *, mass="lumped", n_iter=POWER_ITERATIONS, seed=0,
         box meshes of the tests).
     """
     if mass not in ("lumped", "consistent"):
-        raise ValueError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
+        raise InputError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
     n_iter = _positive_int("n_iter", n_iter)
     K_r = model.reduced()[0]
     _, M_r = _mass_matrix(model, mass)
@@ -354,7 +355,7 @@ def _history_samples(load, t, exact_history, max_error):
         g = np.asarray(pl.value(t), dtype=np.float64)
         start = float(pl.t[0])
     if start < 0:
-        raise ValueError(f"the load starts at t={start!r} s < 0; the initial conditions are at "
+        raise InputError(f"the load starts at t={start!r} s < 0; the initial conditions are at "
                          "t = 0, so the force must vanish before 0 (shift the load)")
     return np.ascontiguousarray(np.broadcast_to(g, t.shape), dtype=np.float64)
 
@@ -367,7 +368,7 @@ def _initial_q(model, name, x):
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 1 or x.size not in (n_dofs, n_q) or not np.all(np.isfinite(x)):
         shapes = f"({n_dofs},)" if n_q == n_dofs else f"({n_dofs},) nodal or ({n_q},) reduced"
-        raise ValueError(f"{name} must be a finite 1-D field of shape {shapes}, got "
+        raise InputError(f"{name} must be a finite 1-D field of shape {shapes}, got "
                          f"{x.shape}")
     if model.T is None:
         return x.copy()
@@ -377,7 +378,7 @@ def _initial_q(model, name, x):
     scale = float(np.abs(x).max())
     res = float(np.abs(model.T @ q - x).max())
     if res > REPRESENT_RTOL * max(scale, np.finfo(float).tiny):
-        raise ValueError(
+        raise InputError(
             f"{name} is not a motion the rigid insert allows: max |T q - {name}| = {res:.3g} "
             f"(of max |{name}| = {scale:.3g}); the insert nodes must move rigidly with "
             f"its free motions {model.constraint.free}")
@@ -399,7 +400,7 @@ def _observation_rows(model, C):
         ok = np.all(np.isfinite(C))
         C = sp.csr_matrix(C)
     if C.ndim != 2 or C.shape[1] != n_dofs or not ok:
-        raise ValueError(f"C must be finite, shape (n_obs, {n_dofs}) (or a SensorSet), got "
+        raise InputError(f"C must be finite, shape (n_obs, {n_dofs}) (or a SensorSet), got "
                          f"shape {C.shape}")
     return C if model.T is None else sp.csr_matrix(C @ model.T)
 
@@ -411,11 +412,11 @@ def _save_indices(save_steps, n_steps):
     if s.size == 0:
         return np.zeros(0, dtype=np.int64)
     if s.ndim != 1 or not np.issubdtype(s.dtype, np.integer):
-        raise TypeError(f"save_steps must be a sequence of step indices (ints), got "
+        raise InputTypeError(f"save_steps must be a sequence of step indices (ints), got "
                         f"{save_steps!r}")
     bad = (s < -(n_steps + 1)) | (s > n_steps)
     if bad.any():
-        raise ValueError(f"save_steps must be in -{n_steps + 1}..{n_steps} (n_steps="
+        raise InputError(f"save_steps must be in -{n_steps + 1}..{n_steps} (n_steps="
                          f"{n_steps}), got {s[bad][:3].tolist()}")
     return np.unique(np.where(s < 0, s + n_steps + 1, s)).astype(np.int64)
 
@@ -538,29 +539,29 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
     if mass is None:
         mass = "lumped" if explicit else "consistent"
     if mass not in ("lumped", "consistent"):
-        raise ValueError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
+        raise InputError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
     if quantity not in QUANTITIES:
-        raise ValueError(f"quantity must be one of {QUANTITIES}, got {quantity!r}")
+        raise InputError(f"quantity must be one of {QUANTITIES}, got {quantity!r}")
     if isinstance(safety, bool) or not isinstance(safety, (Real, np.floating, np.integer)):
-        raise TypeError(f"safety must be a real number in (0, 1], got {safety!r}")
+        raise InputTypeError(f"safety must be a real number in (0, 1], got {safety!r}")
     safety = float(safety)
     if not 0.0 < safety <= 1.0:
-        raise ValueError(f"safety must be in (0, 1], got {safety!r}")
+        raise InputError(f"safety must be in (0, 1], got {safety!r}")
     power_iterations = _positive_int("power_iterations", power_iterations)
     if progress is True:
         progress = terminal_progress()
     if progress is not None and not callable(progress):
-        raise TypeError(f"progress must be callable(message) or True, got {progress!r}")
+        raise InputTypeError(f"progress must be callable(message) or True, got {progress!r}")
     if progress_every is None:
         progress_every = max(1, n_steps // 100)
     progress_every = _positive_int("progress_every", progress_every)
     if not hasattr(model, "reduced") or not hasattr(model, "K"):
-        raise TypeError(f"model must be an FEModel, got {type(model).__name__}")
+        raise InputTypeError(f"model must be an FEModel, got {type(model).__name__}")
     if load is not None:
         if not isinstance(load, Load):
-            raise TypeError(f"load must be a Load or None, got {type(load).__name__}")
+            raise InputTypeError(f"load must be a Load or None, got {type(load).__name__}")
         if load.F.size != model.n_dofs:
-            raise ValueError(f"load.F has {load.F.size} entries, the model {model.n_dofs} DOFs")
+            raise InputError(f"load.F has {load.F.size} entries, the model {model.n_dofs} DOFs")
     q0 = _initial_q(model, "u0", u0)
     qd0 = _initial_q(model, "v0", v0)
     Cq = _observation_rows(model, C)
@@ -686,7 +687,7 @@ def semi_discrete_basis(model, *, mass="consistent"):
         `modal_response` to project nodal initial conditions with it).
     """
     if mass not in ("lumped", "consistent"):
-        raise ValueError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
+        raise InputError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
     M, M_r = _mass_matrix(model, mass)
     R, labels = model.rigid_modes_free()
     Rq = R if model.T is None else model.constraint.restrict(model.body, R, model.T)

@@ -48,6 +48,7 @@ from ..conventions import QUANTITY_CODES
 from . import _kernels as kern
 from ..loads import ForceHistories, Load, PiecewiseLinear
 from ..modal.basis import mode_positions
+from ..errors import InputError, InputTypeError
 
 __all__ = ["ModalResponse", "Observation", "modal_response", "observe", "QUANTITIES"]
 
@@ -61,14 +62,14 @@ QUANTITIES = QUANTITY_CODES
 def _check_basis(basis):
     for name in ("omega", "phi", "phi0"):
         if not hasattr(basis, name):
-            raise TypeError(f"basis must be a ModalBasis (with omega, phi, phi0), got "
+            raise InputTypeError(f"basis must be a ModalBasis (with omega, phi, phi0), got "
                             f"{type(basis).__name__}")
     omega = np.asarray(basis.omega, dtype=np.float64)
     if omega.ndim != 1 or not np.all(np.isfinite(omega)) or np.any(omega < 0):
-        raise ValueError("basis.omega must be finite, >= 0 rad/s, 1-D")
+        raise InputError("basis.omega must be finite, >= 0 rad/s, 1-D")
     phi, phi0 = np.asarray(basis.phi), np.asarray(basis.phi0)
     if phi.shape[1] != omega.size or phi0.shape[0] != phi.shape[0]:
-        raise ValueError(f"basis shapes disagree: omega {omega.shape}, phi {phi.shape}, "
+        raise InputError(f"basis shapes disagree: omega {omega.shape}, phi {phi.shape}, "
                          f"phi0 {phi0.shape}")
 
 
@@ -77,9 +78,9 @@ def _check_times(t):
     if t.ndim == 0:
         t = t[None]
     if t.ndim != 1:
-        raise ValueError(f"t must be 1-D (n_t,) in s, got shape {t.shape}")
+        raise InputError(f"t must be 1-D (n_t,) in s, got shape {t.shape}")
     if not np.all(np.isfinite(t)):
-        raise ValueError(f"t must be finite, got {t[~np.isfinite(t)][:3]!r}")
+        raise InputError(f"t must be finite, got {t[~np.isfinite(t)][:3]!r}")
     return np.ascontiguousarray(t)
 
 
@@ -88,18 +89,18 @@ def _breakpoints(load, n_dofs, max_error):
         return np.zeros(0), np.zeros((1, 0)), np.zeros(n_dofs), None
     if isinstance(load, ForceHistories):
         if load.n_dofs != n_dofs:
-            raise ValueError(f"load.F has {load.n_dofs} rows, the basis {n_dofs} DOFs")
+            raise InputError(f"load.F has {load.n_dofs} rows, the basis {n_dofs} DOFs")
         return np.ascontiguousarray(load.t), None, load, None
     if not isinstance(load, Load):
-        raise TypeError(f"load must be a Load, a ForceHistories or None, "
+        raise InputTypeError(f"load must be a Load, a ForceHistories or None, "
                         f"got {type(load).__name__}")
     if load.F.size != n_dofs:
-        raise ValueError(f"load.F has {load.F.size} entries, the basis {n_dofs} DOFs")
+        raise InputError(f"load.F has {load.F.size} entries, the basis {n_dofs} DOFs")
     pl = load.history.piecewise_linear(max_error=max_error)
     if not isinstance(pl, PiecewiseLinear):
-        raise TypeError("history.piecewise_linear() must return a PiecewiseLinear")
+        raise InputTypeError("history.piecewise_linear() must return a PiecewiseLinear")
     if pl.t[0] < 0:
-        raise ValueError(f"the load starts at t={float(pl.t[0])!r} s < 0; the initial conditions "
+        raise InputError(f"the load starts at t={float(pl.t[0])!r} s < 0; the initial conditions "
                          "are at t = 0, so the force must vanish before 0 (shift the load)")
     return (np.ascontiguousarray(pl.t), np.ascontiguousarray(pl.f[None, :]), load.F, pl)
 
@@ -107,7 +108,7 @@ def _breakpoints(load, n_dofs, max_error):
 def _mass_of(model):
     M = getattr(model, "M", None)
     if M is None:
-        raise TypeError("u0/v0 need model= (an FEModel, or any object with a mass matrix M) "
+        raise InputTypeError("u0/v0 need model= (an FEModel, or any object with a mass matrix M) "
                         "to project with phi^T M")
     return M
 
@@ -118,11 +119,11 @@ def _initial(basis, sel, model, u0, v0, q_init, qd_init, n_all):
     out = []
     for name, field_, modal in (("u0", u0, q_init), ("v0", v0, qd_init)):
         if field_ is not None and modal is not None:
-            raise TypeError(f"give {name} (nodal) or its modal form, not both")
+            raise InputTypeError(f"give {name} (nodal) or its modal form, not both")
         if modal is not None:
             q = np.asarray(modal, dtype=np.float64)
             if q.shape != (n_all,) or not np.all(np.isfinite(q)):
-                raise ValueError(f"modal initial condition must be finite, shape ({n_all},), "
+                raise InputError(f"modal initial condition must be finite, shape ({n_all},), "
                                  f"got {q.shape}")
             out.append(q.copy())
             continue
@@ -131,7 +132,7 @@ def _initial(basis, sel, model, u0, v0, q_init, qd_init, n_all):
             continue
         x = np.asarray(field_, dtype=np.float64)
         if x.shape != (n_dofs,) or not np.all(np.isfinite(x)):
-            raise ValueError(f"{name} must be a finite nodal field of shape ({n_dofs},), "
+            raise InputError(f"{name} must be a finite nodal field of shape ({n_dofs},), "
                              f"got {x.shape}")
         M = _mass_of(model)
         Mx = M @ x
@@ -259,7 +260,7 @@ class ModalResponse:
         a = getattr(self, name)
         if a is None:
             order = {"q": 0, "qd": 1, "qdd": 2}[name]
-            raise ValueError(f"{name} was not computed: pass derivatives including {order} "
+            raise InputError(f"{name} was not computed: pass derivatives including {order} "
                              "to modal_response")
         return a
 
@@ -320,7 +321,7 @@ class ModalResponse:
         """
         kinds = sorted(set(getattr(sensor_set, "quantities", ())))
         if len(kinds) != 1:
-            raise ValueError(f"sensor_set must be a SensorSet of one quantity, got {kinds}")
+            raise InputError(f"sensor_set must be a SensorSet of one quantity, got {kinds}")
         return sensor_set.signals(self.t, self.project(sensor_set, quantity or kinds[0],
                                                        rigid=rigid))
 
@@ -342,7 +343,7 @@ class ModalResponse:
             m, m/s or m/s^2 (per unit of whatever the rows weigh).
         """
         if quantity not in QUANTITIES:
-            raise ValueError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
+            raise InputError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
         name = ("q", "qd", "qdd")[QUANTITIES[quantity]]
         rows = self.modal_rows(C_rows)
         if not rigid:
@@ -371,9 +372,9 @@ def modal_rows(basis, sel, C):
     if sp.issparse(C):
         C = sp.csr_matrix(C)
         if C.shape[1] != n_dofs:
-            raise ValueError(f"C must have {n_dofs} columns (DOFs), got shape {C.shape}")
+            raise InputError(f"C must have {n_dofs} columns (DOFs), got shape {C.shape}")
         if not np.all(np.isfinite(C.data)):
-            raise ValueError("C must be finite")
+            raise InputError("C must be finite")
         nz = np.unique(C.indices)  # only the DOFs the rows touch: O(nnz n_modes)
         Cs = C[:, nz]
         return np.hstack([np.asarray(Cs @ basis.phi0[nz]), np.asarray(Cs @ basis.phi[nz][:, sel])])
@@ -381,7 +382,7 @@ def modal_rows(basis, sel, C):
     if C.ndim == 1:
         C = C[None]
     if C.ndim != 2 or C.shape[1] != n_dofs or not np.all(np.isfinite(C)):
-        raise ValueError(f"C must be finite, shape (n_obs, {n_dofs}), got {C.shape}")
+        raise InputError(f"C must be finite, shape (n_obs, {n_dofs}), got {C.shape}")
     nz = np.flatnonzero(np.any(C != 0, axis=0))  # only the DOFs the rows touch
     return np.hstack([C[:, nz] @ basis.phi0[nz], C[:, nz] @ basis.phi[nz][:, sel]])
 
@@ -458,7 +459,7 @@ def modal_response(basis, load, t, *, v0=None, u0=None, model=None, modes=None,
     t = _check_times(t)
     ders = tuple(sorted(set(derivatives)))
     if not ders or any(d not in (0, 1, 2) for d in ders):
-        raise ValueError(f"derivatives must be a non-empty subset of (0, 1, 2), "
+        raise InputError(f"derivatives must be a non-empty subset of (0, 1, 2), "
                          f"got {derivatives!r}")
     S = _prepare(basis, load, u0=u0, v0=v0, q_init=q_init, qd_init=qd_init, model=model,
                  modes=modes, max_error=max_error)
@@ -517,7 +518,7 @@ class Observation:
     def signals(self):
         """The named view of `y` (`modalsuper.sensors.Signals`), for a SensorSet observation."""
         if self.sensors is None:
-            raise ValueError("this Observation was made with observation rows, not a SensorSet: "
+            raise InputError("this Observation was made with observation rows, not a SensorSet: "
                              "no sensor names to attach (pass a SensorSet to observe)")
         return self.sensors.signals(self.t, self.y)
 
@@ -597,28 +598,28 @@ def observe(basis, load, C, t0, dt, n_t, quantity="displacement", *, v0=None, u0
     (True, True)
     """
     if quantity not in QUANTITIES:
-        raise ValueError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
+        raise InputError(f"quantity must be one of {list(QUANTITIES)}, got {quantity!r}")
     t0 = float(t0)
     dt = float(dt)
     if not np.isfinite(t0):
-        raise ValueError(f"t0 must be finite, got {t0!r}")
+        raise InputError(f"t0 must be finite, got {t0!r}")
     if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a finite step > 0 in s, got {dt!r}")
+        raise InputError(f"dt must be a finite step > 0 in s, got {dt!r}")
     if isinstance(n_t, bool) or int(n_t) != n_t or n_t < 1:
-        raise ValueError(f"n_t must be a positive integer, got {n_t!r}")
+        raise InputError(f"n_t must be a positive integer, got {n_t!r}")
     n_t = int(n_t)
     if isinstance(anchor_every, bool) or int(anchor_every) != anchor_every or not (
             1 <= anchor_every <= kern.ANCHOR_EVERY):
-        raise ValueError(f"anchor_every must be an integer in 1..{kern.ANCHOR_EVERY}, "
+        raise InputError(f"anchor_every must be an integer in 1..{kern.ANCHOR_EVERY}, "
                          f"got {anchor_every!r}")
     anchor_every = int(anchor_every)
     chunk = anchor_every if chunk is None else chunk
     if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1 or chunk % anchor_every:
-        raise ValueError(f"chunk must be a positive multiple of anchor_every={anchor_every}, "
+        raise InputError(f"chunk must be a positive multiple of anchor_every={anchor_every}, "
                          f"got {chunk!r}")
     chunk = int(chunk)
     if projection not in ("blas", "numba"):
-        raise ValueError(f'projection must be "blas" or "numba", got {projection!r}')
+        raise InputError(f'projection must be "blas" or "numba", got {projection!r}')
     S = _prepare(basis, load, u0=u0, v0=v0, q_init=q_init, qd_init=qd_init, model=model,
                  modes=modes, max_error=max_error)
     Cm = np.ascontiguousarray(_modal_rows(basis, S["sel"], C))

@@ -117,6 +117,7 @@ from ..linalg import factorize_spd
 from ..tolerances import REPRESENT_RTOL
 from . import _penalty_kernel as _k
 from .direct import CD_SAFETY, POWER_ITERATIONS, StabilityError, estimate_omega_max
+from ..errors import InputError, InputTypeError
 
 try:  # the lumped mass is moving to the fem stage
     from ..fem import lumped_mass
@@ -147,20 +148,20 @@ _MAX_MASS_BLOCK = 64
 # -- validation ---------------------------------------------------------------------------
 def _real(name, value, *, allow_zero=False, unit=""):
     if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a real number{' in ' + unit if unit else ''}, "
+        raise InputTypeError(f"{name} must be a real number{' in ' + unit if unit else ''}, "
                         f"got {value!r}")
     v = float(value)
     ok = np.isfinite(v) and (v > 0 or (allow_zero and v == 0))
     if not ok:
         bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {bound}{' ' + unit if unit else ''}, "
+        raise InputError(f"{name} must be finite and {bound}{' ' + unit if unit else ''}, "
                          f"got {value!r}")
     return v
 
 
 def _int(name, value, lo=1):
     if isinstance(value, bool) or not isinstance(value, (Integral, np.integer)) or value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+        raise InputError(f"{name} must be an integer >= {lo}, got {value!r}")
     return int(value)
 
 
@@ -202,7 +203,7 @@ class PenaltyWall:
         n = np.asarray(self.normal, dtype=np.float64) if not isinstance(self.normal, str) \
             else np.zeros(0)
         if n.shape != (3,) or not np.all(np.isfinite(n)) or not np.linalg.norm(n) > 0:
-            raise ValueError(f"normal must be 3 finite numbers, not all zero, got "
+            raise InputError(f"normal must be 3 finite numbers, not all zero, got "
                              f"{self.normal!r}")
         n = n / np.linalg.norm(n)
         object.__setattr__(self, "normal", tuple(float(c) for c in n))
@@ -363,7 +364,7 @@ def _split_mass(M_r):
     nz = md > 0
     minv[nz] = 1.0 / md[nz]
     if np.any(md[np.setdiff1d(np.arange(d.size), blk)] <= 0):
-        raise ValueError("the reduced lumped mass has non-positive diagonal entries")
+        raise InputError("the reduced lumped mass has non-positive diagonal entries")
     return md, minv, blk, np.ascontiguousarray(B), np.ascontiguousarray(Binv)
 
 
@@ -385,7 +386,7 @@ def _initial_velocity(model, wall):
     q = model.constraint.restrict(model.body, v, model.T)
     res = float(np.abs(model.T @ q - v).max())
     if res > REPRESENT_RTOL * wall.speed:
-        raise ValueError(
+        raise InputError(
             f"wall.normal={wall.normal} asks for a translation the rigid insert does not allow "
             f"(free motions {model.constraint.free}); use a normal along the insert's free "
             "translations")
@@ -404,13 +405,13 @@ def _obs_rows(model, observe):
         try:
             C = np.asarray(C, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"observe must be a matrix of shape (n_obs, {n_dofs}), got "
+            raise InputError(f"observe must be a matrix of shape (n_obs, {n_dofs}), got "
                              f"{observe!r}") from None
         if C.ndim == 1:
             C = C[None]
         ok = bool(np.all(np.isfinite(C)))
     if C.ndim != 2 or C.shape[1] != n_dofs or C.shape[0] < 1 or not ok:
-        raise ValueError(f"observe must be finite rows of shape (n_obs, {n_dofs}) (or a "
+        raise InputError(f"observe must be finite rows of shape (n_obs, {n_dofs}) (or a "
                          f"SensorSet), got shape {C.shape}")
     C = sp.csr_matrix(C)
     return C if model.T is None else sp.csr_matrix(C @ model.T)
@@ -558,19 +559,19 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
     """
     t0 = time.perf_counter()
     if not hasattr(model, "reduced") or not hasattr(model, "K"):
-        raise TypeError(f"model must be an FEModel, got {type(model).__name__}")
+        raise InputTypeError(f"model must be an FEModel, got {type(model).__name__}")
     if not isinstance(wall, PenaltyWall):
-        raise TypeError(f"wall must be a PenaltyWall, got {type(wall).__name__}")
+        raise InputTypeError(f"wall must be a PenaltyWall, got {type(wall).__name__}")
     t_end = _real("t_end", t_end, unit="s")
     if dt is not None:
         dt = _real("dt", dt, unit="s")
     safety = _real("safety", safety)
     if safety > 1.0:
-        raise ValueError(f"safety must be in (0, 1], got {safety!r}")
+        raise InputError(f"safety must be in (0, 1], got {safety!r}")
     resolution = _real("resolution", resolution)
     save_every = _int("save_every", save_every)
     if mass not in ("lumped", "consistent"):
-        raise ValueError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
+        raise InputError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
     power_iterations = _int("power_iterations", power_iterations)
     max_steps = _int("max_steps", max_steps)
     Cq = _obs_rows(model, observe)
@@ -619,7 +620,7 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
             f"{CD_SAFETY * dt_limit:.6g} s; use a smaller dt or a smaller stiffness")
     n_steps = max(1, int(np.ceil(t_end / dt * (1.0 - 1e-12))))
     if n_steps > max_steps:
-        raise ValueError(f"t_end={t_end!r} s needs {n_steps} steps of {dt:.4g} s, more than "
+        raise InputError(f"t_end={t_end!r} s needs {n_steps} steps of {dt:.4g} s, more than "
                          f"max_steps={max_steps}; shorten t_end, lower the stiffness or raise "
                          "max_steps")
     dt = t_end / n_steps

@@ -20,6 +20,7 @@ from .lines import DEFAULT_ALIAS_RTOL, alias_frequency, check_aliasing
 from .peaks import (DEFAULT_PROMINENCE, cluster_note, find_peaks_spectrum, match_peaks,
                     mode_clusters, precision_recall)
 from .signal import amplitude_spectrum, window_info
+from ..errors import InputError, InputKeyError
 
 __all__ = ["identify", "SensorIdentification", "Identification"]
 
@@ -70,7 +71,7 @@ class SensorIdentification:
 
     def __getitem__(self, key):
         if key not in self.keys():
-            raise KeyError(f"no field {key!r}; fields: {self.keys()}")
+            raise InputKeyError(f"no field {key!r}; fields: {self.keys()}")
         return getattr(self, key)
 
     def keys(self) -> list:
@@ -95,7 +96,7 @@ class Identification(Mapping):
         try:
             return self._d[name]
         except KeyError:
-            raise KeyError(f"no sensor {name!r}; sensors: {list(self._d)}") from None
+            raise InputKeyError(f"no sensor {name!r}; sensors: {list(self._d)}") from None
 
     def __iter__(self):
         return iter(self._d)
@@ -115,7 +116,7 @@ class Identification(Mapping):
 def _fs_of(t):
     d = np.diff(t)
     if t.size < 4 or not (np.all(d > 0) and np.ptp(d) <= tol.UNIFORM_RTOL * d.mean()):
-        raise ValueError("signals must be uniformly sampled (>= 4 samples, ascending)")
+        raise InputError("signals must be uniformly sampled (>= 4 samples, ascending)")
     return 1.0 / float(d.mean())
 
 
@@ -167,15 +168,15 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
         attributes or by key).
     """
     if line.sensors is not None and tuple(line.sensors) != tuple(signals.names):
-        raise ValueError(f"line is for sensors {list(line.sensors)}, signals for "
+        raise InputError(f"line is for sensors {list(line.sensors)}, signals for "
                          f"{list(signals.names)}")
     if line.amplitude.shape[0] != 3 * signals.n_sensors:
-        raise ValueError(f"line has {line.amplitude.shape[0]} rows, signals need "
+        raise InputError(f"line has {line.amplitude.shape[0]} rows, signals need "
                          f"3 x {signals.n_sensors}")
     if line.quantity != signals.quantity:
-        raise ValueError(f"line is for {line.quantity}, signals record {signals.quantity}")
+        raise InputError(f"line is for {line.quantity}, signals record {signals.quantity}")
     if not np.all(np.isin(line.mode_numbers, basis.mode_numbers)):
-        raise ValueError("line has modes that are not in the basis")
+        raise InputError("line has modes that are not in the basis")
     fs = _fs_of(signals.t)
     n = signals.n_t
     T = n / fs

@@ -31,8 +31,9 @@ __all__ = ["DEFAULT_ALIAS_RTOL", "AliasWarning", "alias_frequency", "LineSpectru
            "line_spectrum", "AliasedMode", "check_aliasing"]
 
 from ..tolerances import DEFAULT_ALIAS_RTOL  # noqa: E402 (defined in tolerances.py)
+from ..errors import InputError, InputTypeError, ModalsuperWarning
 
-class AliasWarning(UserWarning):
+class AliasWarning(ModalsuperWarning):
     """Modes above the Nyquist frequency carry energy and fold into the spectrum."""
 
 
@@ -62,7 +63,7 @@ def alias_frequency(freq, fs):
     f = np.asarray(freq, dtype=np.float64)
     fs = float(fs)
     if not (np.isfinite(fs) and fs > 0):
-        raise ValueError(f"fs must be a positive sampling frequency in Hz, got {fs!r}")
+        raise InputError(f"fs must be a positive sampling frequency in Hz, got {fs!r}")
     out = np.abs(f - np.round(f / fs) * fs)
     return float(out) if out.ndim == 0 else out
 
@@ -99,16 +100,16 @@ class LineSpectrum:
         if a.ndim == 1:
             a = a[None]
         if f.ndim != 1 or a.ndim != 2 or a.shape[1] != f.size or m.shape != f.shape:
-            raise ValueError(f"LineSpectrum: freq (n_modes,), amplitude (n_obs, n_modes) and "
+            raise InputError(f"LineSpectrum: freq (n_modes,), amplitude (n_obs, n_modes) and "
                              f"mode_numbers (n_modes,) disagree: {f.shape}, {a.shape}, {m.shape}")
         if not (np.all(np.isfinite(a)) and np.all(a >= 0) and np.all(np.isfinite(f))):
-            raise ValueError("LineSpectrum: amplitude must be finite and >= 0, freq finite")
+            raise InputError("LineSpectrum: amplitude must be finite and >= 0, freq finite")
         if self.quantity not in _UNITS:
-            raise ValueError(f"quantity must be one of {list(_UNITS)}, got {self.quantity!r}")
+            raise InputError(f"quantity must be one of {list(_UNITS)}, got {self.quantity!r}")
         if self.sensors is not None:
             s = tuple(self.sensors)
             if 3 * len(s) != a.shape[0]:
-                raise ValueError(f"{len(s)} sensors need 3 rows each, amplitude has "
+                raise InputError(f"{len(s)} sensors need 3 rows each, amplitude has "
                                  f"{a.shape[0]}")
             object.__setattr__(self, "sensors", s)
         for key, val in (("freq", f), ("amplitude", a), ("mode_numbers", m)):
@@ -128,7 +129,7 @@ class LineSpectrum:
         """
         a = self.amplitude
         if a.shape[0] % 3:
-            raise ValueError(f"per_sensor needs 3 rows per sensor, amplitude has {a.shape[0]}")
+            raise InputError(f"per_sensor needs 3 rows per sensor, amplitude has {a.shape[0]}")
         return np.sqrt((a.reshape(-1, 3, a.shape[1]) ** 2).sum(axis=1))
 
     def predicted(self, rel_threshold=DEFAULT_PROMINENCE, *, per_sensor=False) -> np.ndarray:
@@ -189,20 +190,20 @@ def line_spectrum(basis, response_or_coords, sensor_rows, t_after=None, *,
         `t_after` is before the end of the load, or no sample is at or after it.
     """
     if quantity not in _UNITS:
-        raise ValueError(f"quantity must be one of {list(_UNITS)}, got {quantity!r}")
+        raise InputError(f"quantity must be one of {list(_UNITS)}, got {quantity!r}")
     n_rigid = basis.phi0.shape[1]
     if isinstance(response_or_coords, ModalResponse):
         r = response_or_coords
         if r.q is None or r.qd is None:
-            raise ValueError("the response needs q and qd (derivatives including 0 and 1)")
+            raise InputError("the response needs q and qd (derivatives including 0 and 1)")
         end = float(r.breakpoints.t[-1]) if r.breakpoints is not None else float(r.t.min())
         t_after = end if t_after is None else float(t_after)
         if t_after < end:
-            raise ValueError(f"t_after={t_after!r} s is before the end of the load at {end!r} s;"
+            raise InputError(f"t_after={t_after!r} s is before the end of the load at {end!r} s;"
                              " the modes are pure sinusoids only after it")
         later = np.flatnonzero(r.t >= t_after)
         if not later.size:
-            raise ValueError(f"the response has no sample at or after t_after={t_after!r} s")
+            raise InputError(f"the response has no sample at or after t_after={t_after!r} s")
         j = later[np.argmin(r.t[later])]
         q, qd = r.q[n_rigid:, j], r.qd[n_rigid:, j]
         numbers = r.mode_numbers
@@ -211,11 +212,11 @@ def line_spectrum(basis, response_or_coords, sensor_rows, t_after=None, *,
         try:
             q, qd = (np.asarray(v, dtype=np.float64) for v in response_or_coords)
         except (TypeError, ValueError):
-            raise TypeError("response_or_coords must be a ModalResponse or a pair (q, qd)") \
+            raise InputTypeError("response_or_coords must be a ModalResponse or a pair (q, qd)") \
                 from None
         n = basis.omega.size
         if q.shape != qd.shape or q.shape not in ((n,), (n + n_rigid,)):
-            raise ValueError(f"q and qd must have shape ({n},) or ({n + n_rigid},), got "
+            raise InputError(f"q and qd must have shape ({n},) or ({n + n_rigid},), got "
                              f"{q.shape} and {qd.shape}")
         q, qd = q[-n:], qd[-n:]
         sel = mode_positions(basis, None)
@@ -270,7 +271,7 @@ def check_aliasing(line, fs, *, rel_threshold=DEFAULT_ALIAS_RTOL, warn=True) -> 
     """
     fs = float(fs)
     if not (np.isfinite(fs) and fs > 0):
-        raise ValueError(f"fs must be a positive sampling frequency in Hz, got {fs!r}")
+        raise InputError(f"fs must be a positive sampling frequency in Hz, got {fs!r}")
     a = line.amplitude
     top = a.max(axis=1, keepdims=True)
     rel = np.where(top > 0, a / np.where(top > 0, top, 1.0), 0.0).max(axis=0)

@@ -22,6 +22,7 @@ __all__ = ["DEFAULT_PROMINENCE", "Peaks", "find_peaks_spectrum", "PeakMatch", "m
            "PrecisionRecall", "precision_recall", "mode_clusters", "cluster_note"]
 
 from ..tolerances import DEFAULT_PROMINENCE  # noqa: E402 (defined in tolerances.py)
+from ..errors import InputError, InputTypeError
 
 
 # -- peaks ----------------------------------------------------------------------------------
@@ -99,16 +100,16 @@ def find_peaks_spectrum(freq, amp, *, prominence=DEFAULT_PROMINENCE, height=None
     freq = np.asarray(freq, dtype=np.float64)
     amp = np.asarray(amp, dtype=np.float64)
     if freq.ndim != 1 or amp.shape != freq.shape or freq.size < 3:
-        raise ValueError(f"freq and amp must be 1-D of one length >= 3, got {freq.shape} "
+        raise InputError(f"freq and amp must be 1-D of one length >= 3, got {freq.shape} "
                          f"and {amp.shape}")
     if not (np.all(np.isfinite(amp)) and np.all(amp >= 0)):
-        raise ValueError("amp must be finite and >= 0")
+        raise InputError("amp must be finite and >= 0")
     df = freq[1] - freq[0]
     if not df > 0:
-        raise ValueError("freq must be ascending")
+        raise InputError("freq must be ascending")
     for name, v in (("prominence", prominence), ("height", height)):
         if v is not None and not (np.isfinite(v) and 0 <= v <= 1):
-            raise ValueError(f"{name} must be a fraction of the largest amplitude in [0, 1], "
+            raise InputError(f"{name} must be a fraction of the largest amplitude in [0, 1], "
                              f"got {v!r}")
     lo = freq[0] if f_min is None else float(f_min)
     hi = freq[-1] if f_max is None else float(f_max)
@@ -296,15 +297,15 @@ def match_peaks(peaks_hz, modal_freq_hz, mode_numbers, resolution_hz, *,
     f = np.atleast_1d(np.asarray(modal_freq_hz, dtype=np.float64))
     m = np.atleast_1d(np.asarray(mode_numbers))
     if p.ndim != 1 or f.ndim != 1 or m.shape != f.shape:
-        raise ValueError(f"peaks_hz and modal_freq_hz must be 1-D and mode_numbers match "
+        raise InputError(f"peaks_hz and modal_freq_hz must be 1-D and mode_numbers match "
                          f"modal_freq_hz, got {p.shape}, {f.shape}, {m.shape}")
     if m.size and not np.issubdtype(m.dtype, np.integer):
-        raise TypeError(f"mode_numbers must be integers (from 1), got dtype {m.dtype}")
+        raise InputTypeError(f"mode_numbers must be integers (from 1), got dtype {m.dtype}")
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
-        raise ValueError("peaks_hz and modal_freq_hz must be finite")
+        raise InputError("peaks_hz and modal_freq_hz must be finite")
     resolution_hz = float(resolution_hz)
     if not (np.isfinite(resolution_hz) and resolution_hz > 0):
-        raise ValueError(f"resolution_hz must be > 0 Hz, got {resolution_hz!r}")
+        raise InputError(f"resolution_hz must be > 0 Hz, got {resolution_hz!r}")
     modes = np.zeros(p.size, dtype=np.int64)
     modal = np.full(p.size, np.nan)
     cands = []
@@ -370,9 +371,9 @@ def precision_recall(detected_hz, predicted_hz, resolution_hz) -> PrecisionRecal
     q = np.atleast_1d(np.asarray(predicted_hz, dtype=np.float64))
     resolution_hz = float(resolution_hz)
     if not (np.isfinite(resolution_hz) and resolution_hz > 0):
-        raise ValueError(f"resolution_hz must be > 0 Hz, got {resolution_hz!r}")
+        raise InputError(f"resolution_hz must be > 0 Hz, got {resolution_hz!r}")
     if d.ndim != 1 or q.ndim != 1:
-        raise ValueError("detected_hz and predicted_hz must be 1-D")
+        raise InputError("detected_hz and predicted_hz must be 1-D")
     close = np.abs(d[:, None] - q[None, :]) <= resolution_hz
     explained = close.any(axis=1)
     found = close.any(axis=0)

@@ -16,6 +16,7 @@ import numpy as np
 import scipy.signal as sig
 
 from ..response.modal import observe
+from ..errors import InputError, InputTypeError
 
 __all__ = ["WindowInfo", "window_info", "amplitude_spectrum", "elastic_signals"]
 
@@ -30,13 +31,13 @@ def _window(window, n):
         try:
             return sig.get_window(window, n, fftbins=True)
         except ValueError as exc:
-            raise ValueError(f"window {window!r} is not a scipy.signal window: {exc}") from None
+            raise InputError(f"window {window!r} is not a scipy.signal window: {exc}") from None
     w = np.asarray(window, dtype=np.float64)
     if w.shape != (n,) or not np.all(np.isfinite(w)):
-        raise ValueError(f"window must be a scipy.signal window name or a finite array of "
+        raise InputError(f"window must be a scipy.signal window name or a finite array of "
                          f"length n={n}, got shape {w.shape}")
     if w.sum() <= 0:
-        raise ValueError("window must have a positive sum (coherent gain)")
+        raise InputError("window must have a positive sum (coherent gain)")
     return w
 
 
@@ -44,7 +45,7 @@ def _check_nfft(nfft, n):
     if nfft is None:
         return n
     if isinstance(nfft, bool) or int(nfft) != nfft or nfft < n:
-        raise ValueError(f"nfft must be an integer >= the number of samples {n} "
+        raise InputError(f"nfft must be an integer >= the number of samples {n} "
                          f"(zero padding only), got {nfft!r}")
     return int(nfft)
 
@@ -118,7 +119,7 @@ def window_info(window="hann", n=1024, nfft=None) -> WindowInfo:
     (0.5, 0.151, 2.0)
     """
     if isinstance(n, bool) or int(n) != n or n < 4:
-        raise ValueError(f"n must be an integer >= 4 (samples), got {n!r}")
+        raise InputError(f"n must be an integer >= 4 (samples), got {n!r}")
     n = int(n)
     nfft = _check_nfft(nfft, n)
     w = _window(window, n)
@@ -191,27 +192,27 @@ def amplitude_spectrum(x, fs, *, window="hann", nfft=None, detrend="constant", a
     """
     x = np.asarray(x)
     if np.iscomplexobj(x):
-        raise TypeError("x must be real (a one-sided spectrum of a complex signal is not "
+        raise InputTypeError("x must be real (a one-sided spectrum of a complex signal is not "
                         "defined)")
     x = np.asarray(x, dtype=np.float64)
     if x.ndim == 0:
-        raise ValueError("x must have at least one dimension (time along axis)")
+        raise InputError("x must have at least one dimension (time along axis)")
     fs = float(fs)
     if not (np.isfinite(fs) and fs > 0):
-        raise ValueError(f"fs must be a positive sampling frequency in Hz, got {fs!r}")
+        raise InputError(f"fs must be a positive sampling frequency in Hz, got {fs!r}")
     x = np.moveaxis(x, axis, -1)
     n = x.shape[-1]
     if n < 4:
-        raise ValueError(f"x needs at least 4 samples along axis {axis}, got {n}")
+        raise InputError(f"x needs at least 4 samples along axis {axis}, got {n}")
     if not np.all(np.isfinite(x)):
-        raise ValueError("x must be finite")
+        raise InputError("x must be finite")
     nfft = _check_nfft(nfft, n)
     if detrend == "constant":
         x = x - x.mean(axis=-1, keepdims=True)
     elif detrend == "linear":
         x = sig.detrend(x, axis=-1, type="linear")
     elif detrend is not False and detrend is not None:
-        raise ValueError(f'detrend must be "constant", "linear" or False, got {detrend!r}')
+        raise InputError(f'detrend must be "constant", "linear" or False, got {detrend!r}')
     w = _window(window, n)
     amp = np.abs(np.fft.rfft(x * w, n=nfft, axis=-1)) * (2.0 / w.sum())
     amp[..., 0] *= 0.5
@@ -265,13 +266,13 @@ def elastic_signals(basis, load, sensor_set, t0, dt, n_t, quantity=None, *, v0=N
     """
     kinds = sorted(set(getattr(sensor_set, "quantities", ())))
     if len(kinds) != 1:
-        raise ValueError(f"sensor_set must be a SensorSet of one quantity, got {kinds}")
+        raise InputError(f"sensor_set must be a SensorSet of one quantity, got {kinds}")
     if quantity is None:
         quantity = kinds[0]
     if quantity != kinds[0]:
-        raise ValueError(f"quantity {quantity!r} differs from the sensors' {kinds[0]!r}")
+        raise InputError(f"quantity {quantity!r} differs from the sensors' {kinds[0]!r}")
     if "rigid" in observe_options:
-        raise TypeError("elastic_signals always removes the rigid part; use observe for "
+        raise InputTypeError("elastic_signals always removes the rigid part; use observe for "
                         "rigid=True")
     obs = observe(basis, load, sensor_set, t0, dt, n_t, quantity, v0=v0, u0=u0,
                   model=model, modes=modes, rigid=False, **observe_options)

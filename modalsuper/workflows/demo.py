@@ -145,6 +145,7 @@ from pathlib import Path
 import numpy as np
 
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
+from ..errors import InputError
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -251,7 +252,7 @@ def sampling_plan(freq_hz, *, fs_factor=FS_FACTOR, n_resolve=N_RESOLVE, t_max=60
 
     f = np.sort(np.asarray(freq_hz, dtype=float))
     if f.size < 2 or not np.all(f > 0):
-        raise ValueError(f"freq_hz needs at least 2 positive frequencies, got {f!r}")
+        raise InputError(f"freq_hz needs at least 2 positive frequencies, got {f!r}")
     f_top = float(f.max())
     fs = float(math.ceil(fs_factor * f_top))
     k = window_info(window, 1024).resolution_bins
@@ -357,7 +358,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     from ..spectra.peaks import mode_clusters
 
     if variant not in VARIANTS:
-        raise ValueError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+        raise InputError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
     say = progress or (lambda m: None)
     tm = {}
     t0 = time.perf_counter()
@@ -395,7 +396,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
         load, v0 = wall.build(model)
         pulse = float(load.history.duration)
     else:
-        raise ValueError(f'config.wall must be "contact" or "pulse", got {config.wall!r}')
+        raise InputError(f'config.wall must be "contact" or "pulse", got {config.wall!r}')
     tm["contact"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     plan = sampling_plan(basis.freq, fs_factor=config.fs_factor, n_resolve=config.n_resolve,

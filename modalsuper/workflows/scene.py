@@ -47,10 +47,11 @@ else:  # pragma: no cover
 __all__ = ["Scene", "SceneError", "SHAPES", "builtin_scenes", "resolve_scene", "EXAMPLE"]
 
 from ..conventions import BODY_SHAPES as SHAPES  # noqa: E402  (re-exported)
+from ..errors import ModalsuperError
 _NUM = (int, float)
 
 
-class SceneError(ValueError):
+class SceneError(ModalsuperError, ValueError):
     """A scene that cannot be run, with the table and key at fault."""
 
 

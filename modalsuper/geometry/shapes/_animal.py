@@ -19,6 +19,7 @@ from .. import _gmsh
 from ..body import Body
 from ..validate import MeshError, boundary_nodes
 from ._cad import Ellipsoid
+from ...errors import InputError, InputTypeError
 
 __all__ = [
     "mesh_parts",
@@ -60,18 +61,18 @@ def check_insert(insert, torso: Ellipsoid, name: str = "insert"):
     except (TypeError, ValueError):
         box = None
     if box is None or box.shape != (2, 3) or not np.all(np.isfinite(box)):
-        raise ValueError(
+        raise InputError(
             f"{name} must be None or a box ((x0, y0, z0), (x1, y1, z1)) of finite "
             f"coordinates in metres, got {insert!r}"
         )
     if not np.all(box[1] > box[0]):
-        raise ValueError(f"{name} box must have x0 < x1, y0 < y1 and z0 < z1, got {box.tolist()}")
+        raise InputError(f"{name} box must have x0 < x1, y0 < y1 and z0 < z1, got {box.tolist()}")
     corners = np.array([[box[i, 0], box[j, 1], box[k, 2]]
                         for i in (0, 1) for j in (0, 1) for k in (0, 1)])
     r = torso.radius(corners)
     if r.max() >= INSERT_MARGIN:
         worst = corners[np.argmax(r)]
-        raise ValueError(
+        raise InputError(
             f"{name} box {box.tolist()} must lie inside the torso (ellipsoid centred at "
             f"{np.round(torso.centre, 4).tolist()} with semi-axes "
             f"{np.round(torso.semi, 4).tolist()} m): corner {worst.tolist()} is at "
@@ -184,19 +185,19 @@ def check_number(name: str, value, *, positive: bool = True, lo=None, hi=None) -
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+        raise InputTypeError(f"{name} must be a real number, got {value!r}") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
+        raise InputError(f"{name} must be finite, got {value!r}")
     if positive and not v > 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
+        raise InputError(f"{name} must be > 0, got {value!r}")
     if lo is not None and not (lo < v < hi):
-        raise ValueError(f"{name} must lie strictly between {lo} and {hi}, got {value!r}")
+        raise InputError(f"{name} must lie strictly between {lo} and {hi}, got {value!r}")
     return v
 
 
 def check_order(order) -> int:
     if order not in (1, 2) or isinstance(order, bool):
-        raise ValueError(f"order must be 1 (4-node) or 2 (10-node tetrahedra), got {order!r}")
+        raise InputError(f"order must be 1 (4-node) or 2 (10-node tetrahedra), got {order!r}")
     return int(order)
 
 
@@ -214,7 +215,7 @@ def make_animal(kind: str, parts_fn, shape_params: dict, *, scale, h, order, ins
     h = check_number("h", h)
     order = check_order(order)
     if not isinstance(cache, bool):
-        raise TypeError(f"cache must be True or False, got {cache!r}")
+        raise InputTypeError(f"cache must be True or False, got {cache!r}")
     params = {}
     for key, value in shape_params.items():
         if key.endswith("_angle"):

@@ -25,6 +25,7 @@ import numpy as np
 from ... import cache as _cache
 from ..body import Body
 from ..validate import check_body
+from ...errors import InputError
 
 __all__ = ["FORMAT_VERSION", "cache_dir", "cache_key", "cached_body", "save_body", "load_body"]
 
@@ -86,7 +87,7 @@ def load_body(path: Path, meta: str = "") -> Body:
     """
     with np.load(path, allow_pickle=False) as z:
         if str(z["meta"]) != meta:
-            raise ValueError("the stored parameters do not match the file name")
+            raise InputError("the stored parameters do not match the file name")
         groups = {"region": {}, "landmark": {}, "node_set": {}}
         for name in z.files:
             prefix, _, rest = name.partition("/")

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from ...errors import InputError
 
 __all__ = [
     "Ellipsoid",
@@ -149,7 +150,7 @@ def check_embedded(cone: Cone, end: str, parent: Ellipsoid, what: str, hint: str
     """
     r = parent.radius(cone.rim(0.0 if end == "base" else 1.0)).max()
     if r >= EMBED_MARGIN:
-        raise ValueError(
+        raise InputError(
             f"these shape parameters put the {what} too close to the surface "
             f"(ellipsoidal radius {r:.3f} >= {EMBED_MARGIN}); {hint}"
         )
@@ -221,7 +222,7 @@ def check_muzzle_in_front(head: Ellipsoid, parts) -> None:
     """ValueError unless the flat muzzle is the front-most (smallest-x) part."""
     for part in parts:
         if part is not head and part.min_x() <= head.cut_x + 0.01 * head.semi[0]:
-            raise ValueError(
+            raise InputError(
                 "these shape parameters bring another part in front of the muzzle "
                 f"(x = {part.min_x():.3f} m vs the muzzle at x = {head.cut_x:.3f} m); "
                 "lengthen the neck (neck_length) or the head (head_length)"

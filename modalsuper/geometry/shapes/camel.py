@@ -26,6 +26,7 @@ from ._cad import (
     head_and_ears,
     legs_and_belly,
 )
+from ...errors import InputError
 
 __all__ = ["camel", "CAMEL_PARAMETERS", "CAMEL_INSERT_BOX"]
 
@@ -103,12 +104,12 @@ def _parts(p):
     check_legs_and_head(torso, legs, upper, head, ears)
     gap = p["hump_spacing"] - p["hump_length"]
     if gap < 0.1 * p["hump_length"]:
-        raise ValueError(
+        raise InputError(
             f"hump_spacing={p['hump_spacing']!r} must exceed 1.1 * hump_length "
             f"({1.1 * p['hump_length']!r}) so that the humps stay apart"
         )
     if p["hump_spacing"] / 2 + p["hump_length"] / 2 > 0.9 * a:
-        raise ValueError(
+        raise InputError(
             f"the humps (hump_spacing={p['hump_spacing']!r}, hump_length={p['hump_length']!r}) "
             f"reach beyond the torso (torso_length={2 * a!r})"
         )
