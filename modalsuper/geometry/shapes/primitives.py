@@ -17,6 +17,7 @@ from ..body import Body
 from ..validate import boundary_nodes, check_body
 from ._animal import check_number, check_order, mesh_options
 from ._cache import cached_body
+from ...errors import InputError
 
 __all__ = ["sphere", "bar", "SPHERE_PATCH_DEPTH", "REFINE_GROWTH"]
 
@@ -58,7 +59,7 @@ def _check_refinement(refine_at, refine_h, refine_radius, h):
     """Validated ``(point (3,) list, size, radius)`` or None."""
     if refine_at is None:
         if refine_h is not None or refine_radius is not None:
-            raise ValueError("refine_h and refine_radius need refine_at (the point to refine "
+            raise InputError("refine_h and refine_radius need refine_at (the point to refine "
                              "around), got refine_at=None")
         return None
     try:
@@ -66,18 +67,18 @@ def _check_refinement(refine_at, refine_h, refine_radius, h):
     except (TypeError, ValueError):
         point = None
     if point is None or point.shape != (3,) or not np.all(np.isfinite(point)):
-        raise ValueError(f"refine_at must be a point (x, y, z) of finite coordinates in "
+        raise InputError(f"refine_at must be a point (x, y, z) of finite coordinates in "
                          f"metres, got {refine_at!r}")
     if refine_h is None:
-        raise ValueError("refine_at needs refine_h, the element size there (m)")
+        raise InputError("refine_at needs refine_h, the element size there (m)")
     h_r = check_number("refine_h", refine_h)
     if h_r > h:
-        raise ValueError(f"refine_h must not exceed the element size h={h!r}, got {refine_h!r}")
+        raise InputError(f"refine_h must not exceed the element size h={h!r}, got {refine_h!r}")
     radius = 2.0 * h_r if refine_radius is None else check_number("refine_radius",
                                                                     refine_radius,
                                                                     positive=False)
     if radius < 0:
-        raise ValueError(f"refine_radius must be >= 0, got {refine_radius!r}")
+        raise InputError(f"refine_radius must be >= 0, got {refine_radius!r}")
     return [float(x) for x in point], h_r, radius
 
 
