@@ -488,7 +488,7 @@ def test_rectangle_jump_on_a_step_and_free_vibration(p2):
     (dict(save_steps=[1.5]), TypeError, "save_steps must be a sequence of step indices"),
     (dict(u0=np.zeros(5)), ValueError, "u0 must be a finite 1-D field"),
     (dict(v0=np.full(243, np.nan)), ValueError, "v0 must be a finite 1-D field"),
-    (dict(C=np.zeros((2, 5))), ValueError, "C must be finite, shape"),
+    (dict(C=np.zeros((2, 5))), ValueError, "C must be finite rows of shape"),
     (dict(safety=0.0), ValueError, "safety must be in"),
     (dict(progress=3), TypeError, "progress must be callable"),
     (dict(load=Load(np.ones(6), Rectangle(0.0, 1.0, peak=1.0))), ValueError, "load.F has 6"),

@@ -62,6 +62,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..response.modal import check_times, modal_response
+
 from ..loads import ForceHistories, Load
 from ..sensors import SensorSet, Signals
 from ..tolerances import ROTATION_LIMIT, SYMMETRY_RTOL
@@ -220,13 +222,7 @@ class FloatingResponse:
 
     # -- evaluation helpers -------------------------------------------------------
     def _times(self, t):
-        t = np.array(t, dtype=np.float64, copy=True)
-        if t.ndim == 0:
-            t = t[None]
-        if t.ndim != 1:
-            raise InputError(f"t must be 1-D (n_t,) in s, got shape {t.shape}")
-        if not np.all(np.isfinite(t)):
-            raise InputError(f"t must be finite (s), got {t[~np.isfinite(t)][:3].tolist()}")
+        t = check_times(t)
         if t.size and t.min() < self.t_start:
             raise InputError(f"t must be >= t_start = {self.t_start!r} s (the floating frame "
                              f"holds after the last load), got min t = {float(t.min())!r} s")
@@ -234,7 +230,6 @@ class FloatingResponse:
 
     def _elastic_exact(self, t, derivatives):
         # the closed form of modalsuper.response.modal (phases reduced in double-double)
-        from ..response.modal import modal_response
         zeros = np.zeros(6)
         r = modal_response(self._basis, None, t - self.t_start,
                            q_init=np.concatenate([zeros, self.q_start]),

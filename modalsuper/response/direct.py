@@ -385,7 +385,20 @@ def _initial_q(model, name, x):
     return q
 
 
-def _observation_rows(model, C):
+def observation_rows(model, C, name="C"):
+    """Observation rows over the model's coordinates (``C T`` with an insert), checked.
+
+    Parameters
+    ----------
+    model : FEModel
+    C : array_like, sparse or SensorSet, shape (n_obs, n_dofs), or None
+    name : str, optional
+        The parameter's name in the error message.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (n_obs, n_q), or None
+    """
     if C is None:
         return None
     C = getattr(C, "C", C)  # a SensorSet
@@ -394,14 +407,18 @@ def _observation_rows(model, C):
         C = sp.csr_matrix(C, dtype=np.float64)
         ok = np.all(np.isfinite(C.data))
     else:
-        C = np.asarray(C, dtype=np.float64)
+        try:
+            C = np.asarray(C, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise InputError(f"{name} must be a matrix of shape (n_obs, {n_dofs}), got "
+                             f"{C!r}") from None
         if C.ndim == 1:
             C = C[None]
-        ok = np.all(np.isfinite(C))
-        C = sp.csr_matrix(C)
-    if C.ndim != 2 or C.shape[1] != n_dofs or not ok:
-        raise InputError(f"C must be finite, shape (n_obs, {n_dofs}) (or a SensorSet), got "
-                         f"shape {C.shape}")
+        ok = bool(np.all(np.isfinite(C)))
+        C = sp.csr_matrix(C) if C.ndim == 2 else C
+    if C.ndim != 2 or C.shape[1] != n_dofs or C.shape[0] < 1 or not ok:
+        raise InputError(f"{name} must be finite rows of shape (n_obs, {n_dofs}) (or a "
+                         f"SensorSet), got shape {C.shape}")
     return C if model.T is None else sp.csr_matrix(C @ model.T)
 
 
@@ -564,7 +581,7 @@ def integrate(model, load, dt, n_steps, *, method="newmark", rho_inf=None, u0=No
             raise InputError(f"load.F has {load.F.size} entries, the model {model.n_dofs} DOFs")
     q0 = _initial_q(model, "u0", u0)
     qd0 = _initial_q(model, "v0", v0)
-    Cq = _observation_rows(model, C)
+    Cq = observation_rows(model, C)
     saves = _save_indices(save_steps, n_steps)
     steps = np.arange(n_steps + 1, dtype=np.float64)
     t_all = steps * dt

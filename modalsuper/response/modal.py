@@ -73,7 +73,8 @@ def _check_basis(basis):
                          f"phi0 {phi0.shape}")
 
 
-def _check_times(t):
+def check_times(t):
+    """`t` as a contiguous 1-D float64 copy (a scalar becomes one time), finite, in s."""
     t = np.array(t, dtype=np.float64, copy=True)
     if t.ndim == 0:
         t = t[None]
@@ -456,7 +457,7 @@ def modal_response(basis, load, t, *, v0=None, u0=None, model=None, modes=None,
     >>> r.qd[:, 0].round(12).tolist()  # rigid: the impulse; elastic: (sin 4 - sin 2) / 2
     [1.0, -0.833049961067]
     """
-    t = _check_times(t)
+    t = check_times(t)
     ders = tuple(sorted(set(derivatives)))
     if not ders or any(d not in (0, 1, 2) for d in ders):
         raise InputError(f"derivatives must be a non-empty subset of (0, 1, 2), "

@@ -116,7 +116,8 @@ import scipy.sparse as sp
 from ..linalg import factorize_spd
 from ..tolerances import REPRESENT_RTOL
 from . import _penalty_kernel as _k
-from .direct import CD_SAFETY, POWER_ITERATIONS, StabilityError, estimate_omega_max
+from .direct import (CD_SAFETY, POWER_ITERATIONS, StabilityError, estimate_omega_max,
+                     observation_rows)
 from ..errors import InputError, InputTypeError
 
 try:  # the lumped mass is moving to the fem stage
@@ -393,30 +394,6 @@ def _initial_velocity(model, wall):
     return q
 
 
-def _obs_rows(model, observe):
-    if observe is None:
-        return None
-    C = getattr(observe, "C", observe)  # a SensorSet
-    n_dofs = model.n_dofs
-    if sp.issparse(C):
-        C = sp.csr_matrix(C, dtype=np.float64)
-        ok = bool(np.all(np.isfinite(C.data)))
-    else:
-        try:
-            C = np.asarray(C, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError(f"observe must be a matrix of shape (n_obs, {n_dofs}), got "
-                             f"{observe!r}") from None
-        if C.ndim == 1:
-            C = C[None]
-        ok = bool(np.all(np.isfinite(C)))
-    if C.ndim != 2 or C.shape[1] != n_dofs or C.shape[0] < 1 or not ok:
-        raise InputError(f"observe must be finite rows of shape (n_obs, {n_dofs}) (or a "
-                         f"SensorSet), got shape {C.shape}")
-    C = sp.csr_matrix(C)
-    return C if model.T is None else sp.csr_matrix(C @ model.T)
-
-
 def _episodes(f, g, dt):
     """Maximal runs of steps with a penetrating node (g < 0)."""
     on = g < 0.0
@@ -574,7 +551,7 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
         raise InputError(f"mass must be 'lumped' or 'consistent', got {mass!r}")
     power_iterations = _int("power_iterations", power_iterations)
     max_steps = _int("max_steps", max_steps)
-    Cq = _obs_rows(model, observe)
+    Cq = observation_rows(model, observe, "observe")
     v = np.array(_initial_velocity(model, wall), dtype=np.float64)
 
     T = model.T
