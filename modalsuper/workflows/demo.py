@@ -146,6 +146,20 @@ import numpy as np
 
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
 from ..errors import InputError
+from ..conservation import balance
+from ..contact import RigidWall, solve_contact
+from ..fem.constraints import MOTIONS, RigidInsert
+from ..fem.model import FEModel, Material
+from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
+from ..loads import WallImpact
+from ..modal.cache import get_basis
+from ..report.markdown import write_report
+from ..report.vtu import write_modes_vtu
+from ..response.modal import modal_response, observe
+from ..response.truncation import truncation_report
+from ..sensors import SensorSet, paper_sensors
+from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum, window_info
+from ..spectra.peaks import mode_clusters
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -248,7 +262,6 @@ def sampling_plan(freq_hz, *, fs_factor=FS_FACTOR, n_resolve=N_RESOLVE, t_max=60
     >>> p["fs"], round(p["t_needed_s"], 6), p["capped"]
     (10.0, 20.0, False)
     """
-    from ..spectra import window_info
 
     f = np.sort(np.asarray(freq_hz, dtype=float))
     if f.size < 2 or not np.all(f > 0):
@@ -344,18 +357,6 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     -------
     VariantRun
     """
-    from ..modal.cache import get_basis
-    from ..conservation import balance
-    from ..fem.constraints import RigidInsert
-    from ..fem.model import FEModel, Material
-    from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
-    from ..loads import WallImpact
-    from ..response.modal import modal_response, observe
-    from ..contact import RigidWall, solve_contact
-    from ..response.truncation import truncation_report
-    from ..sensors import SensorSet, paper_sensors
-    from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum
-    from ..spectra.peaks import mode_clusters
 
     if variant not in VARIANTS:
         raise InputError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
@@ -441,7 +442,6 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     trunc = truncation_report(model, basis, load)
     tm["conservation"] = time.perf_counter() - t0
 
-    from ..fem.constraints import MOTIONS
     worst = np.abs(bal.reaction).max(axis=1)
     sensors = {}
     for i, name in enumerate(sset.names):
@@ -608,8 +608,6 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     dict
         The summary (as written to summary.json).
     """
-    from ..report.vtu import write_modes_vtu
-    from ..report.markdown import write_report
 
     say = progress or (lambda m: None)
     out = Path(out_dir)

@@ -25,10 +25,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import tolerances as tol
 from ..conventions import QUANTITY_CODES
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
 from ..response.truncation import absolute_impulse, effective_force, truncation_report
+from .. import loads, tolerances as tol
+from ..contact import RigidWall, solve_contact
+from ..fem.constraints import RigidInsert
+from ..fem.model import FEModel, Material
+from ..geometry import io, shapes
+from ..geometry.structured import cells_in_box
+from ..modal.cache import get_basis
+from ..response.modal import modal_response, observe
+from ..sensors import Sensor, SensorSet
+from .scene import SceneError
 
 __all__ = ["run_scene", "RunResult", "write_results"]
 
@@ -68,17 +77,14 @@ class RunResult:
 
 
 def _build_body(spec):
-    from ..geometry import io, shapes
 
     ins = spec["insert"]
     if "mesh" in spec:
         body = io.load_mesh(spec["mesh"])
         if ins is not None:
-            from ..geometry.structured import cells_in_box
 
             idx = cells_in_box(body, *ins["box"])
             if idx.size == 0:
-                from .scene import SceneError
 
                 raise SceneError(f"[body.insert] box {ins['box']} holds no cell of the mesh")
             body = body.with_regions(insert=idx)
@@ -91,8 +97,6 @@ def _build_body(spec):
 
 def _build_load(spec, model, basis, t_end):
     """(load, v0, contact): the load, the initial velocity and the ContactResult (or None)."""
-    from .. import loads
-    from ..contact import RigidWall, solve_contact
 
     if spec["kind"] == "wall":
         kw = {k: spec[k] for k in ("normal", "gap", "candidates", "dt", "n_modes_contact")
@@ -107,7 +111,6 @@ def _build_load(spec, model, basis, t_end):
         spatial = loads.PointForce(spec["point"])
     elif "landmark" in spec:
         if spec["landmark"] not in body.landmarks:
-            from .scene import SceneError
 
             raise SceneError(f"[load] landmark {spec['landmark']!r} is not a landmark of the "
                              f"body; known: {sorted(body.landmarks)}")
@@ -139,11 +142,6 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     -------
     RunResult
     """
-    from ..modal.cache import get_basis
-    from ..fem.constraints import RigidInsert
-    from ..fem.model import FEModel, Material
-    from ..response.modal import modal_response, observe
-    from ..sensors import Sensor, SensorSet
 
     say = progress or (lambda m: None)
     timings = {}

@@ -48,6 +48,7 @@ __all__ = ["Scene", "SceneError", "SHAPES", "builtin_scenes", "resolve_scene", "
 
 from ..conventions import BODY_SHAPES as SHAPES  # noqa: E402  (re-exported)
 from ..errors import ModalsuperError
+from ..geometry import shapes
 _NUM = (int, float)
 
 
@@ -169,7 +170,6 @@ def _body(d, base_dir):
     else:
         if d["shape"] not in SHAPES:
             raise SceneError(f"[body] shape must be one of {list(SHAPES)}, got {d['shape']!r}")
-        from ..geometry import shapes
 
         fn = getattr(shapes, d["shape"])
         params = set(inspect.signature(fn).parameters) - {"cache", "insert"}
