@@ -196,11 +196,11 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     energy_before = 0.5 * float(qd_init @ qd_init)
     rigid = _Rigid(model, basis.phi0)
     body = model.body
-    d = wall.plane_offset(body)
     nb = boundary_nodes(body.cells)
+    d = wall.plane_offset(body, nb)
     g0_nb = body.points[nb] @ normal - d
     band = nb[g0_nb <= wall.gap + 20.0 * reach]
-    nodes = wall.candidate_nodes(model, reach)
+    nodes = wall.candidate_nodes(model, reach, nb)
     timings["setup"] = time.perf_counter() - t0
     notes = []
     for widen in range(MAX_WIDEN + 1):
@@ -424,9 +424,9 @@ def _energies_batch(t, Q, V, omega, L, R, rigid, n_r):
     tr = 0.5 * rigid.m * np.einsum("ij,ij->i", C[:, :3], C[:, :3])
     J = rigid.I6[3:, 3:]
     rot = 0.5 * np.einsum("ij,jk,ik->i", C[:, 3:], J, C[:, 3:])
-    el = 0.5 * (np.einsum("ij,ij->i", V[:, n_r:], V[:, n_r:])
-                + np.einsum("ij,ij->i", Q[:, n_r:] * omega[n_r:], Q[:, n_r:] * omega[n_r:])
-                + np.einsum("ij,jk,ik->i", L, R, L))
+    Qw = Q[:, n_r:] * omega[n_r:]
+    el = 0.5 * (np.einsum("ij,ij->i", V[:, n_r:], V[:, n_r:]) + np.einsum("ij,ij->i", Qw, Qw)
+                + np.einsum("ij,ij->i", L @ R, L))
     return list(zip(t, tr, rot, el))
 
 

@@ -100,14 +100,18 @@ class RigidWall:
             object.__setattr__(self, "n_modes_contact", int(k))
 
     # -- geometry ------------------------------------------------------------------------
-    def plane_offset(self, body) -> float:
-        """``d`` of the plane ``normal . x = d``, m."""
-        nb = boundary_nodes(body.cells)
+    def plane_offset(self, body, boundary=None) -> float:
+        """``d`` of the plane ``normal . x = d``, m.
+
+        `boundary` (the body's boundary nodes, `boundary_nodes`) saves
+        finding them again.
+        """
+        nb = boundary_nodes(body.cells) if boundary is None else boundary
         return float((body.points[nb] @ self.normal).min()) - self.gap
 
-    def initial_gaps(self, body, nodes) -> np.ndarray:
+    def initial_gaps(self, body, nodes, boundary=None) -> np.ndarray:
         """Gaps of `nodes` at t = 0 (undeformed), m, shape (len(nodes),)."""
-        return body.points[np.asarray(nodes)] @ self.normal - self.plane_offset(body)
+        return body.points[np.asarray(nodes)] @ self.normal - self.plane_offset(body, boundary)
 
     def initial_velocity(self, n_dofs) -> np.ndarray:
         """``-speed * normal`` on every node, shape (n_dofs,), m/s."""
@@ -116,7 +120,7 @@ class RigidWall:
             v[k::3] = -self.speed * self.normal[k]
         return v
 
-    def candidate_nodes(self, model, reach) -> np.ndarray:
+    def candidate_nodes(self, model, reach, boundary=None) -> np.ndarray:
         """The candidate nodes: explicit, a node set, or the boundary within `reach` m."""
         body = model.body
         c = self.candidates
@@ -130,8 +134,8 @@ class RigidWall:
                 raise InputKeyError(f"RigidWall candidates {c!r} is not a node set of the body; it "
                                f"has {sorted(body.node_sets)}")
             return np.asarray(body.node_sets[c], dtype=np.int64)
-        nb = boundary_nodes(body.cells)
-        g = self.initial_gaps(body, nb)
+        nb = boundary_nodes(body.cells) if boundary is None else boundary
+        g = self.initial_gaps(body, nb, nb)
         return nb[g <= self.gap + reach]
 
 
