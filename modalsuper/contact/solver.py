@@ -271,6 +271,21 @@ def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est):
                        f"{rho:.3g}); the residual flexibility may be missing modes")
 
 
+def _one_blas_thread():
+    """Limit BLAS to one thread while stepping, where threadpoolctl is installed.
+
+    The per-step LCP factors and solves blocks of a few hundred unknowns; on a
+    loaded 2-core machine two OpenBLAS threads made each Cholesky 7-8 times
+    slower (22-25 ms against 3 ms for 300 unknowns).
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - an optional speed-up
+        import contextlib
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api="blas")
+
+
 def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est, horizon,
            rigid, flex, max_steps, timings, notes):
     normal = np.asarray(wall.normal)
@@ -298,90 +313,90 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_e
     factors = {}                          # Cholesky factors of D per active set
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()
-
-    q = np.zeros(omega_all.size)
-    v = qd_init.copy()
-    t = 0.0
-    T_all, F_all, episodes, E_hist = [], [], [], []
-    pen = pen_mid = 0.0
-    pen_scale = wall.speed * t_est
-    penetrating = np.zeros(0, dtype=np.int64)
-    n_steps = 0
-    while True:
-        t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d, Phi,
-                              omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
-        if t_touch is None:
-            break
-        theta = float(np.linalg.norm(_rotation_angle(q[:n_r] + (t_touch - t) * v[:n_r], rigid)))
-        if theta > ROTATION_LIMIT:
-            notes.append(f"the linearised body returns to the wall at t = {t_touch:.4g} s, when "
-                         f"its linearised rigid rotation is {theta:.3g} rad > {ROTATION_LIMIT} "
-                         "rad: beyond the linear theory, that contact is not resolved")
-            break
-        q, v = _free(q, v, omega_all, t_touch - t)
-        t = t_touch
-        # one contact segment on a grid anchored at the touch
-        qd_, vd_ = q[:n_dyn].copy(), v[:n_dyn].copy()
-        qn0, vn0 = q[n_dyn:].copy(), v[n_dyn:].copy()
-        lam = np.zeros(nodes.size)
-        active = np.zeros(nodes.size, dtype=bool)
-        moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
-        Qs, Vs, Ls, Fk = [qd_], [vd_], [lam], [np.zeros(n_dyn)]
-        zero_run, k = 0, 0
-        while zero_run < LINGER_STEPS:
-            k += 1
-            n_steps += 1
-            if n_steps > max_steps:
-                raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
-                                   f"of {h:.3g} s")
-            fk = Fk[-1]
-            qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
-            vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
-            b = g0c + Wd @ qf
-            if moving_qs:
-                b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
-            lam_new, active, _ = solve_lcp(D, b, active, factors=factors)
-            fk1 = Wd.T @ lam_new
-            qd_ = qf + C[4] * fk1
-            vd_ = vf + C[6] * fk1
-            pen = max(pen, float(-(b + D @ lam_new).min()))
-            Qs.append(qd_)
-            Vs.append(vd_)
-            Ls.append(lam_new)
-            Fk.append(fk1)
-            lam = lam_new
-            zero_run = zero_run + 1 if not lam.any() else 0
-        # the checks of the segment, in one pass: mid-step gaps (force linear over each
-        # step), other boundary nodes near the wall, the energy split
-        Q, V, Lm, FK = (np.array(x) for x in (Qs, Vs, Ls, Fk))
-        seg_t = t + h * np.arange(k + 1)
-        QM = mid_c * Q[:-1] + mid_a0 * V[:-1] + mid_fk * FK[:-1] + mid_fk1 * FK[1:]
-        GM = g0c + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
-        if moving_qs:
-            QN = np.array([_free(qn0, vn0, omega_all[n_dyn:], tau)[0] for tau in seg_t - t])
-            GM += 0.5 * (QN[:-1] + QN[1:]) @ Wn.T   # (the mid-step free motion, to O(h^2))
-        pen_mid = max(pen_mid, float(-GM.min()))
-        if other.size:
-            GO = g0o + Q @ Wo[:, :n_dyn].T
-            if moving_qs:
-                GO += QN @ Wo[:, n_dyn:].T
-            bad = (GO < -tol.PENETRATION_RTOL * pen_scale).any(axis=0)
-            if bad.any():
-                penetrating = np.union1d(penetrating, other[bad])
+    with _one_blas_thread():   # blocks of a few hundred: threads cost more than they give
+        q = np.zeros(omega_all.size)
+        v = qd_init.copy()
+        t = 0.0
+        T_all, F_all, episodes, E_hist = [], [], [], []
+        pen = pen_mid = 0.0
+        pen_scale = wall.speed * t_est
+        penetrating = np.zeros(0, dtype=np.int64)
+        n_steps = 0
+        while True:
+            t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d, Phi,
+                                  omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
+            if t_touch is None:
                 break
-        E_hist.extend(_energies_batch(seg_t, Q, V, omega_all[:n_dyn], Lm, R, rigid, n_r))
-        ts, fs = seg_t, Lm
-        # back to the full state: the quasi-static modes by their free motion plus the
-        # (small) response to the segment's force, exactly
-        t_seg_end = ts[-1]
-        seg_f = np.ascontiguousarray(fs.T)
-        qn_end, vn_end = _forced_quasi_static(qn0, vn0, omega_all[n_dyn:], Wn, seg_t, seg_f)
-        q = np.concatenate([qd_, qn_end])
-        v = np.concatenate([vd_, vn_end])
-        t = t_seg_end
-        T_all.append(seg_t)
-        F_all.append(seg_f)
-        episodes.extend(_episodes(seg_t, seg_f, v[:n_r], rigid, h))
+            theta = float(np.linalg.norm(_rotation_angle(q[:n_r] + (t_touch - t) * v[:n_r], rigid)))
+            if theta > ROTATION_LIMIT:
+                notes.append(f"the linearised body returns to the wall at t = {t_touch:.4g} s, when "
+                             f"its linearised rigid rotation is {theta:.3g} rad > {ROTATION_LIMIT} "
+                             "rad: beyond the linear theory, that contact is not resolved")
+                break
+            q, v = _free(q, v, omega_all, t_touch - t)
+            t = t_touch
+            # one contact segment on a grid anchored at the touch
+            qd_, vd_ = q[:n_dyn].copy(), v[:n_dyn].copy()
+            qn0, vn0 = q[n_dyn:].copy(), v[n_dyn:].copy()
+            lam = np.zeros(nodes.size)
+            active = np.zeros(nodes.size, dtype=bool)
+            moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
+            Qs, Vs, Ls, Fk = [qd_], [vd_], [lam], [np.zeros(n_dyn)]
+            zero_run, k = 0, 0
+            while zero_run < LINGER_STEPS:
+                k += 1
+                n_steps += 1
+                if n_steps > max_steps:
+                    raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
+                                       f"of {h:.3g} s")
+                fk = Fk[-1]
+                qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
+                vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
+                b = g0c + Wd @ qf
+                if moving_qs:
+                    b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
+                lam_new, active, _ = solve_lcp(D, b, active, factors=factors)
+                fk1 = Wd.T @ lam_new
+                qd_ = qf + C[4] * fk1
+                vd_ = vf + C[6] * fk1
+                pen = max(pen, float(-(b + D @ lam_new).min()))
+                Qs.append(qd_)
+                Vs.append(vd_)
+                Ls.append(lam_new)
+                Fk.append(fk1)
+                lam = lam_new
+                zero_run = zero_run + 1 if not lam.any() else 0
+            # the checks of the segment, in one pass: mid-step gaps (force linear over each
+            # step), other boundary nodes near the wall, the energy split
+            Q, V, Lm, FK = (np.array(x) for x in (Qs, Vs, Ls, Fk))
+            seg_t = t + h * np.arange(k + 1)
+            QM = mid_c * Q[:-1] + mid_a0 * V[:-1] + mid_fk * FK[:-1] + mid_fk1 * FK[1:]
+            GM = g0c + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
+            if moving_qs:
+                QN = np.array([_free(qn0, vn0, omega_all[n_dyn:], tau)[0] for tau in seg_t - t])
+                GM += 0.5 * (QN[:-1] + QN[1:]) @ Wn.T   # (the mid-step free motion, to O(h^2))
+            pen_mid = max(pen_mid, float(-GM.min()))
+            if other.size:
+                GO = g0o + Q @ Wo[:, :n_dyn].T
+                if moving_qs:
+                    GO += QN @ Wo[:, n_dyn:].T
+                bad = (GO < -tol.PENETRATION_RTOL * pen_scale).any(axis=0)
+                if bad.any():
+                    penetrating = np.union1d(penetrating, other[bad])
+                    break
+            E_hist.extend(_energies_batch(seg_t, Q, V, omega_all[:n_dyn], Lm, R, rigid, n_r))
+            ts, fs = seg_t, Lm
+            # back to the full state: the quasi-static modes by their free motion plus the
+            # (small) response to the segment's force, exactly
+            t_seg_end = ts[-1]
+            seg_f = np.ascontiguousarray(fs.T)
+            qn_end, vn_end = _forced_quasi_static(qn0, vn0, omega_all[n_dyn:], Wn, seg_t, seg_f)
+            q = np.concatenate([qd_, qn_end])
+            v = np.concatenate([vd_, vn_end])
+            t = t_seg_end
+            T_all.append(seg_t)
+            F_all.append(seg_f)
+            episodes.extend(_episodes(seg_t, seg_f, v[:n_r], rigid, h))
     timings["stepping"] = timings.get("stepping", 0.0) + time.perf_counter() - t2
     if T_all:
         tt = np.concatenate(T_all)
