@@ -179,6 +179,17 @@ def test_rod_energy_error_converges_about_as_h_squared(rod):
     assert slope >= 1.5, (err, slope)
 
 
+def test_rod_converges_in_the_number_of_modes():
+    """The rebound's gap to Saint-Venant shrinks as modes are added (residual flexibility kept):
+    measured 5.8 % with 10 modes and 0.4 % with 60 on this rod; asked: at least fivefold."""
+    model = FEModel.from_body(box_mesh(L, 0.1, 0.1, n=(16, 1, 1), order=2),
+                              Material(E=E, nu=0.0, rho=RHO))
+    basis = ModalBasis.compute(model, n_modes=60)
+    err = {N: abs(solve_contact(basis.truncated(N), RigidWall(V, dt=2 * L / C0 / 400), model,
+                                cache=False).rebound_velocity[0] / V - 1) for N in (10, 60)}
+    assert err[60] < err[10] / 5, err
+
+
 def test_flexibility_cache_is_read_and_keyed_by_the_directions(rod, tmp_path, monkeypatch):
     from modalsuper.contact import flexibility as fl
     model, basis = rod
