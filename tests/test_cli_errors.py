@@ -106,3 +106,32 @@ def test_the_error_family_keeps_the_builtins():
     assert issubclass(InputError, ValueError) and issubclass(InputError, ModalsuperError)
     from modalsuper.errors import InputKeyError
     assert str(InputKeyError("no sensor 'x'")) == "no sensor 'x'"
+
+
+def test_unwritable_out_is_refused_before_any_work(scene_dir, capsys, monkeypatch):
+    def no_run(*a, **k):
+        raise AssertionError("the scene ran although --out is not writable")
+    monkeypatch.setattr("modalsuper.workflows.run.run_scene", no_run)
+    (scene_dir / "s.toml").write_text(SCENE.format(E=1e6, nu=0.3, fs=100.0))
+    blocker = scene_dir / "a_file"
+    blocker.write_text("x")
+    assert main(["run", str(scene_dir / "s.toml"), "--out", str(blocker / "out")]) == 2
+    line = _one_line(capsys, "run")
+    assert "--out" in line and "is not a writable folder" in line, line
+
+
+def test_an_insert_box_on_a_bar_scene_makes_the_region(tmp_path):
+    """[body.insert] with shape = "bar" (no insert= parameter) selects the cells in the box."""
+    pytest.importorskip("gmsh")
+    from modalsuper.workflows.run import run_scene
+    from modalsuper.workflows.scene import Scene
+
+    d = {"body": {"shape": "bar", "insert": {"box": [[0.4, -1.0, -1.0], [0.6, 1.0, 1.0]],
+                                             "free": ["x"]}},
+         "material": {"E": 1e6, "nu": 0.3, "rho": 1000.0}, "modes": {"n_modes": 4},
+         "load": {"kind": "force", "point": [1.0, 0.05, 0.05], "direction": [-1.0, 0.0, 0.0],
+                  "impulse": 1.0, "duration": 0.001},
+         "time": {"t_end": 0.1, "fs": 100.0},
+         "sensors": [{"name": "tip", "point": [1.0, 0.05, 0.05]}]}
+    res = run_scene(Scene.from_dict(d), cache=True, cache_dir=tmp_path)
+    assert res.info["n_rigid"] == 1

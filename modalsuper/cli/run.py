@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import InputError
 from ._progress import add_progress_options, progress_printer
 
 
@@ -21,12 +22,26 @@ def add_parser(sub):
     return p
 
 
+def _check_writable(out: Path) -> None:
+    """`out` can be created and written to, or an InputError naming it (before heavy work)."""
+    import tempfile
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
+            pass
+    except OSError as exc:
+        raise InputError(f"--out {str(out)!r} is not a writable folder "
+                         f"({exc.strerror or type(exc).__name__})") from None
+
+
 def run(args) -> int:
     from ..workflows.run import run_scene, write_results
     from ..workflows.scene import Scene, resolve_scene
 
     say = progress_printer(args)
     scene = Scene.from_toml(resolve_scene(args.scene))     # errors: one line, exit 2 (main)
+    _check_writable(args.out)                              # before any meshing or solving
     result = run_scene(scene, cache=not args.no_cache, progress=say)
     path = write_results(result, args.out)
     if not args.quiet:

@@ -17,6 +17,7 @@ pulse's response and of the free response).
 
 from __future__ import annotations
 
+import inspect
 import json
 import logging
 import time
@@ -77,22 +78,30 @@ class RunResult:
 
 
 def _build_body(spec):
+    """The scene's body; ``[body.insert]`` becomes the region ``insert``.
 
+    The animal shapes mesh the insert as a region of their own (``insert=``);
+    for a mesh file and the shapes without that parameter (bar, sphere) the
+    region is the cells whose centroid lies in the box.
+    """
     ins = spec["insert"]
     if "mesh" in spec:
         body = io.load_mesh(spec["mesh"])
-        if ins is not None:
-
-            idx = cells_in_box(body, *ins["box"])
-            if idx.size == 0:
-
-                raise SceneError(f"[body.insert] box {ins['box']} holds no cell of the mesh")
-            body = body.with_regions(insert=idx)
-        return body
-    kw = dict(spec["params"])
+    else:
+        build = getattr(shapes, spec["shape"])
+        kw = dict(spec["params"])
+        meshes_insert = "insert" in inspect.signature(build).parameters
+        if ins is not None and meshes_insert:
+            kw["insert"] = ins["box"]
+        body = build(**kw)
+        if meshes_insert:
+            return body
     if ins is not None:
-        kw["insert"] = ins["box"]
-    return getattr(shapes, spec["shape"])(**kw)
+        idx = cells_in_box(body, *ins["box"])
+        if idx.size == 0:
+            raise SceneError(f"[body.insert] box {ins['box']} holds no cell of the body")
+        body = body.with_regions(insert=idx)
+    return body
 
 
 def _build_load(spec, model, basis, t_end):
