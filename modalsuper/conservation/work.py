@@ -78,10 +78,7 @@ def applied_impulse(model, load) -> np.ndarray:
         x, y, z components, N s (``R_t^T F`` times ``load.history.impulse``;
         for a ForceHistories ``R_t^T load.impulse()``).
     """
-    check_load(model, load)
-    if isinstance(load, ForceHistories):
-        return model.rigid_modes()[:, :3].T @ load.impulse()
-    return (model.rigid_modes()[:, :3].T @ load.F) * float(load.history.impulse)
+    return _rigid_impulse(model, load)[:3]
 
 
 def applied_moment(model, load) -> np.ndarray:
@@ -98,10 +95,15 @@ def applied_moment(model, load) -> np.ndarray:
         x, y, z components, N m s (``R_rot^T F`` times ``load.history.impulse``;
         for a ForceHistories ``R_rot^T load.impulse()``).
     """
+    return _rigid_impulse(model, load)[3:]
+
+
+def _rigid_impulse(model, load):
+    """``R^T J`` over the six rigid fields: impulse (N s) and its moment (N m s)."""
     check_load(model, load)
     if isinstance(load, ForceHistories):
-        return model.rigid_modes()[:, 3:].T @ load.impulse()
-    return (model.rigid_modes()[:, 3:].T @ load.F) * float(load.history.impulse)
+        return model.rigid_modes().T @ load.impulse()
+    return (model.rigid_modes().T @ load.F) * float(load.history.impulse)
 
 
 @functools.lru_cache(maxsize=None)
