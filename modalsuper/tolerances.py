@@ -272,3 +272,11 @@ FREE_DIRECTION_RTOL = 1e-12
 #: `solve_contact`: the approach velocity must lie in H0 to this relative
 #: M-norm (else it is not a free motion of the model).
 H0_RESIDUAL_RTOL = 1e-8
+
+#: `floating.recontact.wall_return`: a boundary node touches the wall when its
+#: gap is below this times the body's size (also the lift-off threshold and the
+#: bisection tolerance of the return time, divided by the speed bound).
+RETURN_GAP_RTOL = 1e-9
+
+#: `floating.recontact.wall_return`: most gap evaluations of one search.
+RETURN_MAX_STEPS = 200_000
