@@ -280,3 +280,70 @@ RETURN_GAP_RTOL = 1e-9
 
 #: `floating.recontact.wall_return`: most gap evaluations of one search.
 RETURN_MAX_STEPS = 200_000
+
+# modalsuper/geometry/validate.py
+#: Two nodes coincide (an unmerged export, a crack) when they are at most
+#: COINCIDENT_NODE_RTOL times the median vertex edge length of the mesh apart
+#: (`find_coincident_nodes`, `check_body`; `load_mesh(..., merge=True)` merges
+#: them). Distinct nodes of a usable mesh are a sizeable fraction of an edge
+#: apart; duplicates written twice by an exporter are bit-equal or a few
+#: rounding units of the coordinates apart.
+COINCIDENT_NODE_RTOL = 1e-6
+
+# modalsuper/spectra/rotating.py
+#: `rotation_fourier`: harmonics of the periodic part B(t) of a torque-free
+#: rotation below this fraction of the largest are dropped, and the FFT samples
+#: per period are doubled until all the dropped ones are.
+ROTATION_FOURIER_RTOL = 1e-12
+
+#: `rotation_fourier`: most FFT samples per period of the body motion.
+ROTATION_FOURIER_MAX_SAMPLES = 2**16
+
+#: `rotating_line_spectrum`: a predicted line is kept when at some channel it is
+#: at least this fraction of that channel's largest line.
+ROTATING_LINE_RTOL = 1e-9
+
+#: `rotating_line_spectrum`: lines closer than this times the highest frequency
+#: are one line (their complex amplitudes summed); lines below it are 0 Hz.
+LINE_MERGE_RTOL = 1e-9
+
+#: `identify` with a `RotatingLineSpectrum`: a line can label a peak when its
+#: amplitude is at least this fraction of the peak prominence threshold (times
+#: the sensor's largest line).
+LABEL_LINE_FRACTION = 0.5
+
+# modalsuper/modal/budget.py
+#: `check_eigen_budget`: at most this fraction of a model's free elastic DOFs
+#: may be asked for as modes (above the dense path's `DENSE_MAX_DOFS`).
+BUDGET_MAX_MODE_FRACTION = 0.5
+
+#: `estimate_eigen`: entries of the sparse factor of K - sigma M, as this
+#: times n ** (4/3) (nested dissection in 3-D; measured 10.6-14.3 with PARDISO
+#: on P2 box meshes of 2 205-45 201 DOFs).
+BUDGET_FILL_COEFF = 30.0
+
+#: `estimate_eigen`: bytes per factor entry (an 8-byte value and its index).
+BUDGET_BYTES_PER_FACTOR_ENTRY = 16.0
+
+#: `check_eigen_budget`: an eigen-solve may use at most this fraction of the
+#: memory the machine reports available.
+BUDGET_MEMORY_FRACTION = 0.8
+
+# modalsuper/floating/coupled.py
+#: `floating_response(..., frame="floating")`: the decoupled closed form is
+#: kept while `decoupling_error` estimates its relative error in the angular
+#: velocity at most this; above it the coupled FFRF model is used (with a note).
+FLOATING_OMEGA_RTOL = 1e-3
+
+#: `coupled_response`: the DOP853 relative tolerances accepted (below the
+#: lower one the step control works against rounding; above the upper one the
+#: dense output is too coarse to be a model of the body).
+COUPLED_RTOL_MIN = 1e-13
+COUPLED_RTOL_MAX = 1e-3
+
+# -- cache (modalsuper.cache) ---------------------------------------------------------------
+
+#: An orphan ``*.tmp`` file in a cache folder (a killed writer's) is removed when a cache
+#: folder is opened and the file is older than this many seconds (one day): a live
+#: writer's temporary file is always much younger.
+CACHE_TMP_MAX_AGE_S = 86_400.0
