@@ -18,7 +18,11 @@ in the order of use:
   pulse) and `check_aliasing` (an `AliasWarning` when modes above the
   Nyquist frequency carry energy, with the folded frequencies where they
   show).
-- `modalsuper.spectra.identification`: `identify`, all of it per sensor.
+- `modalsuper.spectra.rotating`: `rotating_line_spectrum` (the lines of a
+  sensor on a tumbling body: rotation lines, modes and their sidebands) and
+  `rotation_fourier` (the Fourier series of a torque-free rotation).
+- `modalsuper.spectra.identification`: `identify`, all of it per sensor, each
+  peak labelled (`PeakLabel`: mode, rotation, sideband or unexplained).
 
 Every name is re-exported here: ``from modalsuper.spectra import identify``.
 
@@ -32,11 +36,13 @@ positions) but does not improve this: separating two modes ``df`` Hz apart
 needs a record ``T >= k / df``.
 """
 
-from .identification import Identification, SensorIdentification, identify
+from .identification import PEAK_KINDS, Identification, PeakLabel, SensorIdentification, identify
 from .lines import (DEFAULT_ALIAS_RTOL, AliasedMode, AliasWarning, LineSpectrum, alias_frequency,
                     check_aliasing, line_spectrum)
 from .peaks import (DEFAULT_PROMINENCE, PeakMatch, Peaks, PrecisionRecall, cluster_note,
                     find_peaks_spectrum, match_peaks, mode_clusters, precision_recall)
+from .rotating import (RotatingLineSpectrum, RotationFourier, rotating_line_spectrum,
+                       rotation_fourier)
 from .signal import WindowInfo, amplitude_spectrum, elastic_signals, window_info
 
 __all__ = [
@@ -45,4 +51,6 @@ __all__ = [
     "LineSpectrum", "line_spectrum", "PrecisionRecall", "precision_recall", "AliasedMode",
     "check_aliasing", "identify", "Identification", "SensorIdentification", "DEFAULT_PROMINENCE", "DEFAULT_ALIAS_RTOL",
     "mode_clusters", "cluster_note",
+    "PeakLabel", "PEAK_KINDS", "RotatingLineSpectrum", "RotationFourier",
+    "rotating_line_spectrum", "rotation_fourier",
 ]

@@ -6,23 +6,82 @@ solution predicts for them (`modalsuper.spectra.lines.line_spectrum`), and
 reports per sensor the detected peaks, the mode each one is, the modes that
 were predicted but not found, precision and recall, and notes on what the
 record cannot resolve.
+
+Every peak also gets a `PeakLabel`: ``mode`` (mode k), ``rotation`` (the
+rotation line ``n f_body + s f_prec``), ``sideband`` (``f_k + n f_body + s
+f_prec``) or ``unexplained``; `SensorIdentification.shares` gives the share
+of each kind in the number of peaks and in their spectral energy (the sum of
+the squared peak amplitudes), `Identification.shares` the same over all
+sensors. With a `LineSpectrum` (a body that does not turn) a peak is a mode
+when a mode lies within the resolution (the ``matched_modes``), else
+unexplained. With a `modalsuper.spectra.rotating.RotatingLineSpectrum` (the
+inertial-frame signals of a tumbling body) a peak takes the label of the
+strongest predicted line within the resolution among the lines of at least
+``tolerances.LABEL_LINE_FRACTION * prominence`` of the sensor's largest line;
+the notes say which peaks only the rotation explains.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+import warnings
+from dataclasses import asdict, dataclass, field, fields
+from typing import Optional
 
 import numpy as np
 
 from .. import tolerances as tol
-from .lines import DEFAULT_ALIAS_RTOL, alias_frequency, check_aliasing
+from .lines import DEFAULT_ALIAS_RTOL, AliasWarning, alias_frequency, check_aliasing
 from .peaks import (DEFAULT_PROMINENCE, cluster_note, find_peaks_spectrum, match_peaks,
                     mode_clusters, precision_recall)
+from .rotating import RotatingLineSpectrum
 from .signal import amplitude_spectrum, window_info
 from ..errors import InputError, InputKeyError
 
-__all__ = ["identify", "SensorIdentification", "Identification"]
+__all__ = ["identify", "SensorIdentification", "Identification", "PeakLabel", "PEAK_KINDS"]
+
+#: What a peak can be, in the order `shares` lists them.
+PEAK_KINDS = ("mode", "rotation", "sideband", "unexplained")
+
+
+@dataclass(frozen=True)
+class PeakLabel:
+    """What one detected peak is.
+
+    Attributes
+    ----------
+    kind : {"mode", "rotation", "sideband", "unexplained"}
+    mode : int or None
+        Elastic mode number k (mode and sideband), else None.
+    orders : tuple of int or None
+        ``(n, s)``: the line is at ``|f_k + n f_body + s f_prec|`` (f_0 = 0 for a
+        rotation line; ``(0, 0)`` for a mode); None when unexplained.
+    line_hz : float
+        Where the labelling line shows, Hz (folded above Nyquist; NaN when unexplained).
+    text : str
+        ``"f_3"``, ``"f_prec"``, ``"f_3 - f_prec"``, ``"unexplained"``.
+    """
+
+    kind: str
+    mode: Optional[int]
+    orders: Optional[tuple]
+    line_hz: float
+    text: str
+
+
+_UNEXPLAINED = PeakLabel("unexplained", None, None, float("nan"), "unexplained")
+
+
+def _shares(labels, amplitude):
+    """Share of each kind in the number of peaks and in their energy (sum of amplitude^2)."""
+    n = len(labels)
+    a2 = np.asarray(amplitude, dtype=np.float64) ** 2
+    total = float(a2.sum())
+    count = {k: (sum(lb.kind == k for lb in labels) / n if n else float("nan"))
+             for k in PEAK_KINDS}
+    energy = {k: (float(sum(a2[j] for j, lb in enumerate(labels) if lb.kind == k)) / total
+                  if total > 0 else float("nan")) for k in PEAK_KINDS}
+    return {"n_peaks": n, "count": count, "energy": energy}
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,7 +113,19 @@ class SensorIdentification:
         The window's -6 dB main-lobe width, Hz.
     notes : list of str
         Unresolvable clusters (with the record length they need), aliased
-        matches, unexplained peaks.
+        matches, unexplained peaks (and, for a tumbling body, the peaks only
+        the rotation explains).
+    labels : list of PeakLabel
+        What each peak is (mode, rotation, sideband or unexplained).
+    shares : dict
+        ``n_peaks``, ``count`` and ``energy``: per kind of `PEAK_KINDS` the
+        fraction of the peaks and of their energy (sum of squared peak
+        amplitudes); NaN without peaks.
+    predicted_lines : list of PeakLabel
+        For a `RotatingLineSpectrum`: every predicted line (any kind) above the
+        threshold, in ascending frequency; empty otherwise.
+    missed_lines : list of PeakLabel
+        Those of `predicted_lines` with no peak within the resolution.
     """
 
     peaks_hz: np.ndarray
@@ -68,6 +139,10 @@ class SensorIdentification:
     recall: float
     resolution_hz: float
     notes: list
+    labels: list = field(default_factory=list)
+    shares: dict = field(default_factory=dict)
+    predicted_lines: list = field(default_factory=list)
+    missed_lines: list = field(default_factory=list)
 
     def __getitem__(self, key):
         if key not in self.keys():
@@ -108,6 +183,19 @@ class Identification(Mapping):
         """``{name: SensorIdentification.to_dict()}``."""
         return {k: v.to_dict() for k, v in self._d.items()}
 
+    def shares(self) -> dict:
+        """The share of each peak kind over all sensors' peaks (as `SensorIdentification.shares`).
+
+        Returns
+        -------
+        dict
+            ``n_peaks``, ``count`` and ``energy`` (per kind of `PEAK_KINDS`).
+        """
+        labels = [lb for v in self._d.values() for lb in v.labels]
+        amp = np.concatenate([np.asarray(v.peak_amplitude, dtype=np.float64)
+                              for v in self._d.values()]) if self._d else np.zeros(0)
+        return _shares(labels, amp)
+
     def __repr__(self) -> str:
         return f"Identification({list(self._d)})"
 
@@ -143,8 +231,13 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
     basis : ModalBasis
         The modes (used for their count and numbering; `line` carries the
         frequencies).
-    line : LineSpectrum
-        Per-sensor rows (three per sensor, the sensors of `signals`).
+    line : LineSpectrum or RotatingLineSpectrum
+        Per-sensor rows (three per sensor, the sensors of `signals`). A
+        `RotatingLineSpectrum` (`rotating_line_spectrum`, for the
+        inertial-frame signals of a tumbling body) predicts the rotation lines
+        and sidebands too: precision and recall are then over all its lines,
+        ``matched_modes`` / ``predicted_modes`` over its mode lines, and the
+        peaks are labelled from every kind of line.
     window, nfft, detrend
         As in `amplitude_spectrum`.
     prominence : float, optional
@@ -164,7 +257,8 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
         Sensor name -> `SensorIdentification` (``peaks_hz``,
         ``peak_amplitude``, ``matched_modes``, ``candidates``,
         ``predicted_modes``, ``predicted_hz``, ``missed_modes``,
-        ``precision``, ``recall``, ``resolution_hz``, ``notes``; readable as
+        ``precision``, ``recall``, ``resolution_hz``, ``notes``, ``labels``,
+        ``shares``, ``predicted_lines``, ``missed_lines``; readable as
         attributes or by key).
     """
     if line.sensors is not None and tuple(line.sensors) != tuple(signals.names):
@@ -177,6 +271,11 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
         raise InputError(f"line is for {line.quantity}, signals record {signals.quantity}")
     if not np.all(np.isin(line.mode_numbers, basis.mode_numbers)):
         raise InputError("line has modes that are not in the basis")
+    if isinstance(line, RotatingLineSpectrum):
+        return _identify_rotating(signals, line, window=window, nfft=nfft, detrend=detrend,
+                                  prominence=prominence, rel_threshold=rel_threshold,
+                                  f_min=f_min, f_max=f_max, refine=refine,
+                                  alias_threshold=alias_threshold)
     fs = _fs_of(signals.t)
     n = signals.n_t
     T = n / fs
@@ -218,6 +317,9 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
         if unexplained.size:
             notes.append("peaks not explained by a predicted line: "
                          + ", ".join(f"{v:.4g}" for v in unexplained) + " Hz")
+        show = dict(zip((int(v) for v in numbers), f_show))
+        labels = [PeakLabel("mode", int(v), (0, 0), float(show[int(v)]), f"f_{int(v)}")
+                  if v > 0 else _UNEXPLAINED for v in match.modes]
         out[name] = SensorIdentification(
             peaks_hz=pk.freq, peak_amplitude=pk.amplitude,
             matched_modes=[int(v) if v > 0 else None for v in match.modes],
@@ -225,5 +327,96 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
             predicted_modes=[int(v) for v in numbers[pred]],
             predicted_hz=f_show[pred],
             missed_modes=[int(v) for v in numbers[pred][~pr.found]],
-            precision=pr.precision, recall=pr.recall, resolution_hz=res, notes=notes)
+            precision=pr.precision, recall=pr.recall, resolution_hz=res, notes=notes,
+            labels=labels, shares=_shares(labels, pk.amplitude))
+    return Identification(out)
+
+
+def _identify_rotating(signals, line, *, window, nfft, detrend, prominence, rel_threshold,
+                       f_min, f_max, refine, alias_threshold):
+    """`identify` against a `RotatingLineSpectrum`: every kind of line labels the peaks."""
+    fs = _fs_of(signals.t)
+    n = signals.n_t
+    T = n / fs
+    wi = window_info(window, n, nfft)
+    res = wi.resolution_hz(fs)
+    f_show = np.where(line.freq > 0.5 * fs, alias_frequency(line.freq, fs), line.freq)
+    texts = [line.label(j) for j in range(line.freq.size)]
+    amp_line = line.per_sensor()
+    rel = (amp_line / np.where(amp_line.max(axis=1, keepdims=True) > 0,
+                               amp_line.max(axis=1, keepdims=True), 1.0)).max(axis=0) \
+        if amp_line.size else np.zeros(0)
+    folded = np.flatnonzero((line.freq > 0.5 * fs) & (rel >= alias_threshold))
+    if folded.size:
+        listed = ", ".join(f"{texts[j]} ({line.freq[j]:.4g} Hz -> {f_show[j]:.4g} Hz, "
+                           f"{rel[j]:.2g})" for j in folded[:8])
+        more = f" and {folded.size - 8} more" if folded.size > 8 else ""
+        warnings.warn(f"{folded.size} predicted lines above the Nyquist frequency "
+                      f"{0.5 * fs:.4g} Hz carry energy and fold into the spectrum: {listed}"
+                      f"{more}; sample faster or low-pass filter before sampling",
+                      AliasWarning, stacklevel=3)
+    lo = 0.0 if f_min is None else float(f_min)
+    hi = 0.5 * fs if f_max is None else float(f_max)
+    thr = prominence / (1.0 - wi.scalloping_loss) if rel_threshold is None else rel_threshold
+    thr = max(float(thr), wi.sidelobe_level)
+    if wi.nfft > n:
+        prominence = max(prominence, 1.05 * wi.sidelobe_level)
+    freq, A = amplitude_spectrum(signals.values, fs, window=window, nfft=nfft,
+                                 detrend=detrend, axis=-1)
+    A = np.sqrt((A**2).sum(axis=1))
+    is_mode = np.array([k == "mode" for k in line.kind], dtype=bool)
+    modes = np.asarray(line.mode, dtype=np.int64)
+    in_band = (f_show >= lo) & (f_show <= hi) & (f_show > 0)
+
+    def plabel(j):
+        k = int(modes[j])
+        return PeakLabel(line.kind[j], k if k else None,
+                         tuple(int(v) for v in line.orders[j]), float(f_show[j]), texts[j])
+
+    out = {}
+    for i, name in enumerate(signals.names):
+        pk = find_peaks_spectrum(freq, A[i], prominence=prominence, f_min=f_min, f_max=hi,
+                                 refine=refine)
+        top = amp_line[i].max() if amp_line.shape[1] else 0.0
+        pred = (amp_line[i] >= thr * top) & (top > 0) & in_band
+        able = np.flatnonzero((amp_line[i] >= tol.LABEL_LINE_FRACTION * prominence * top)
+                              & (top > 0) & in_band)
+        chosen = []
+        for p in pk.freq:
+            near = able[np.abs(f_show[able] - p) <= res]
+            chosen.append(int(near[np.argmax(amp_line[i, near])]) if near.size else -1)
+        labels = [plabel(j) if j >= 0 else _UNEXPLAINED for j in chosen]
+        pr = precision_recall(pk.freq, f_show[pred], res)
+        pm = pred & is_mode
+        match = match_peaks(pk.freq, f_show[is_mode & in_band], modes[is_mode & in_band], res,
+                            duration=T)
+        pr_modes = precision_recall(pk.freq, f_show[pm], res)
+        notes = list(match.notes)
+        for group, fg in mode_clusters(f_show[pm], modes[pm], res):
+            note = cluster_note(group, fg, res, T)
+            if note not in notes:
+                notes.append(note)
+        for p, j in zip(pk.freq, chosen):
+            if j >= 0 and line.freq[j] > 0.5 * fs:
+                notes.append(f"peak at {p:.4g} Hz is {texts[j]} ({line.freq[j]:.4g} Hz) aliased")
+        rotating = [(p, lb) for p, lb in zip(pk.freq, labels) if lb.kind in ("rotation",
+                                                                            "sideband")]
+        if rotating:
+            notes.append("peaks only the rotation explains: " + ", ".join(
+                f"{p:.4g} Hz ({lb.text})" for p, lb in rotating))
+        unexplained = pk.freq[~pr.explained]
+        if unexplained.size:
+            notes.append("peaks not explained by a predicted line: "
+                         + ", ".join(f"{v:.4g}" for v in unexplained) + " Hz")
+        predicted = [plabel(j) for j in np.flatnonzero(pred)]
+        out[name] = SensorIdentification(
+            peaks_hz=pk.freq, peak_amplitude=pk.amplitude,
+            matched_modes=[lb.mode if lb.kind == "mode" else None for lb in labels],
+            candidates=match.candidates,
+            predicted_modes=[int(v) for v in modes[pm]],
+            predicted_hz=f_show[pm],
+            missed_modes=[int(v) for v in modes[pm][~pr_modes.found]],
+            precision=pr.precision, recall=pr.recall, resolution_hz=res, notes=notes,
+            labels=labels, shares=_shares(labels, pk.amplitude), predicted_lines=predicted,
+            missed_lines=[lb for lb, f in zip(predicted, pr.found) if not f])
     return Identification(out)
