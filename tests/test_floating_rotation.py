@@ -119,6 +119,22 @@ def test_steady_spin_about_a_principal_axis(axis):
     assert np.allclose(R @ np.eye(3)[axis], np.eye(3)[axis], atol=1e-15)
 
 
+@pytest.mark.parametrize("moments", [(3.4, 0.27, 3.4), (1.0, 3.0, 3.0), (2.0, 2.0, 3.5)])
+@pytest.mark.parametrize("spin", [1e-17, 1e-9, 1e-5])
+def test_symmetric_top_about_a_transverse_axis_with_a_rounding_spin(moments, spin):
+    # a symmetric box spun about an axis of two equal moments: the spin about the symmetry axis
+    # is rounding (a 1e-17 off-diagonal of the FE inertia); the body axis rotates at |L| / I_t,
+    # which the difference Pi(u) - Pi(u0) of the elliptic form lost when lam t << u0 (it gave
+    # |L| / I_s, 13 times too fast for the first case)
+    inertia = np.diag(moments)
+    equal = [i for i in range(3) if sum(m == moments[i] for m in moments) == 2]
+    sym = ({0, 1, 2} - set(equal)).pop()
+    omega0 = 1.3 * np.eye(3)[equal[0]] + spin * np.eye(3)[sym]
+    t = np.linspace(0.0, _turns(omega0, 20), 41)
+    angle, omega_err, rot = _against_dop853(inertia, omega0, np.eye(3), t)
+    assert angle < ORIENTATION_TOL and omega_err < ORIENTATION_TOL, (rot.regime, angle)
+
+
 #: exactly on the separatrix: L^2 - 2 E I_2 = 6 * 2 * 1 - 3 * 1 * 4 = 0 in floating point
 SEPARATRIX = (np.diag([3.0, 4.0, 6.0]), np.array([2.0, 1.0, 1.0]))
 

@@ -372,7 +372,10 @@ def _body_motion(o, t):
         w = np.stack([sa * s * amp[0] * sn, sa * amp[1] * cn, s * amp[2] * dn], axis=-1)
     else:              # axes (1, 2, 3)
         w = np.stack([sa * amp[0] * cn, sa * s * amp[1] * sn, s * amp[2] * dn], axis=-1)
-    psi = o["rate_c"] * t + o["pi_coef"] * (pi - o["pi0"])
+    if o["n"] == 0.0:  # two equal moments: Pi(u; 0 | m) = u, so psi = |L| t / I_a exactly
+        psi = o["rate_a"] * t  # (the difference Pi(u) - Pi(u0) cancels when lam t << u0)
+    else:
+        psi = o["rate_c"] * t + o["pi_coef"] * (pi - o["pi0"])
     return w, psi
 
 
@@ -428,6 +431,7 @@ def _orbit(moments, axes, R0, omega0):
     pi_coef = Lnorm * (1.0 / Ia - 1.0 / Ic) / lam
     o.update(regime=regime, c=c, m=m, m1=m1, n=n, lam=lam, u0=u0, sign_a=sign_a, sign_c=sign_c,
              amplitudes=np.array([amplitudes_ac[i] for i in perm]), rate_c=Lnorm / Ic,
+             rate_a=Lnorm / Ia,
              pi_coef=pi_coef, pi0=float(jacobi_pi(u0, n, m, m1)[3]),
              moments_perm=moments[perm], axes_perm=axes[:, perm])
     if m1 > 0.0:
