@@ -26,7 +26,15 @@ from typing import Mapping
 import numpy as np
 from ..errors import InputError, InputKeyError, InputTypeError
 
-__all__ = ["Body", "TET10_EDGES", "FLIP_PERMUTATION", "as_body"]
+__all__ = ["Body", "MeshError", "TET10_EDGES", "FLIP_PERMUTATION", "as_body"]
+
+
+class MeshError(InputError):
+    """A mesh that cannot be used as an elastic body, with the reason.
+
+    An `InputError` (so a ``ValueError`` and a `ModalsuperError`): the
+    command line prints it as one line and exits with 2.
+    """
 
 #: Vertex pairs of the six edge nodes of a 10-node tetrahedron (VTK order).
 TET10_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
@@ -36,6 +44,11 @@ FLIP_PERMUTATION = {
     4: np.array([0, 2, 1, 3]),
     10: np.array([0, 2, 1, 3, 6, 5, 4, 7, 9, 8]),
 }
+
+
+def _xyz(p) -> str:
+    """A point as ``(x, y, z)`` with 6 significant digits (for messages)."""
+    return "(" + ", ".join(f"{float(c):.6g}" for c in p) + ")"
 
 
 def _frozen(a, dtype):
@@ -75,7 +88,9 @@ class Body:
 
     Notes
     -----
-    The constructor checks shapes, index ranges and finiteness only. The
+    The constructor checks shapes, index ranges and finite coordinates
+    (a NaN or infinite point is a `MeshError` here, not a late failure of
+    the model build). The
     mesh checks that take longer (one face-connected piece, orientation, no
     orphan nodes, no degenerate cells) are in
     `modalsuper.geometry.validate.check_body`, which `load_mesh` and the
@@ -113,12 +128,22 @@ class Body:
             if not np.all(np.equal(np.mod(cells, 1), 0)):
                 raise InputTypeError(f"cells must hold integer indices, got dtype {cells.dtype}")
         object.__setattr__(self, "points", _frozen(points, np.float64))
+        bad = ~np.all(np.isfinite(self.points), axis=1)
+        if bad.any():
+            first = np.flatnonzero(bad)[:3]
+            raise MeshError(
+                f"{int(bad.sum())} node(s) have NaN or infinite coordinates (first: "
+                + ", ".join(f"node {i} at {_xyz(self.points[i])}" for i in first)
+                + "); every point of a body needs 3 finite coordinates in metres"
+            )
         object.__setattr__(self, "cells", _frozen(cells, np.int64))
         n, m = self.points.shape[0], self.cells.shape[0]
         if self.cells.min() < 0 or self.cells.max() >= n:
-            raise InputError(
+            bad = np.flatnonzero(((self.cells < 0) | (self.cells >= n)).any(axis=1))
+            raise MeshError(
                 f"cells index points outside 0..{n - 1} "
-                f"(min {self.cells.min()}, max {self.cells.max()})"
+                f"(min {self.cells.min()}, max {self.cells.max()}; {bad.size} cell(s), "
+                f"first: cell {int(bad[0])} = {self.cells[bad[0]].tolist()})"
             )
         regions = _frozen_map(self.regions, np.int64, sort=True)
         for name, idx in regions.items():

@@ -17,15 +17,16 @@ import json
 import logging
 import os
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from .body import Body
-from .validate import MeshError, check_body, orient_cells
-from ..errors import InputError
+from .body import Body, _xyz
+from .validate import MeshError, check_body, merge_coincident_nodes, orient_cells
+from ..errors import InputError, InputFileError, ModalsuperWarning
 
-__all__ = ["load_mesh", "save", "FORMATS", "sidecar_path"]
+__all__ = ["load_mesh", "save", "FORMATS", "sidecar_path", "MeshFileError"]
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +36,14 @@ FORMATS = {".msh": "gmsh", ".vtu": "vtu", ".inp": "abaqus", ".xdmf": "xdmf"}
 
 _TET = {"tetra": 4, "tetra10": 10}
 _REGION_PREFIX = "region:"
+
+
+class MeshFileError(MeshError, InputFileError):
+    """A mesh file that cannot be read: empty, truncated, another kind of file, damaged.
+
+    Both a `MeshError` (a ``ValueError``) and an `InputFileError` (a
+    ``FileNotFoundError``), so either ``except`` catches it.
+    """
 
 
 def sidecar_path(path) -> Path:
@@ -53,7 +62,117 @@ def _format_of(path: Path) -> str:
     return fmt
 
 
-def load_mesh(path, *, drop_orphans: bool = False) -> Body:
+#: Leading bytes of files that are often misnamed as meshes -> what they are.
+_SIGNATURES = {
+    b"\x89PNG\r\n\x1a\n": "a PNG image", b"\xff\xd8\xff": "a JPEG image",
+    b"GIF87a": "a GIF image", b"GIF89a": "a GIF image", b"%PDF": "a PDF document",
+    b"PK\x03\x04": "a zip archive", b"\x1f\x8b": "a gzip archive",
+    b"\x89HDF\r\n\x1a\n": "an HDF5 file", b"\x7fELF": "an executable",
+}
+#: What the start of a readable file of each format holds, and its last tag.
+_HEADS = {"gmsh": (b"$MeshFormat", b"$Comments"), "vtu": (b"<VTKFile",), "xdmf": (b"<Xdmf",)}
+_TAILS = {"vtu": b"</VTKFile>", "xdmf": b"</Xdmf>"}
+_LABEL = {"gmsh": "a gmsh .msh", "vtu": "a VTU", "xdmf": "an XDMF", "abaqus": "an Abaqus .inp"}
+_SNIFF = 4096
+
+
+def _first_line(head: bytes) -> str:
+    line = head.lstrip().split(b"\n", 1)[0][:60]
+    return line.decode("utf-8", "replace").strip()
+
+
+def _unreadable(path: Path, what: str) -> "MeshFileError":
+    return MeshFileError(f"cannot read mesh file {str(path)!r}: {what}")
+
+
+def _sniff(path: Path, fmt: str) -> None:
+    """A file that is plainly not `fmt` (an image, text, cut short): `MeshFileError`."""
+    with open(path, "rb") as f:
+        head = f.read(_SNIFF)
+        size = f.seek(0, os.SEEK_END)
+        f.seek(max(0, size - (1 << 20)))
+        tail = f.read()
+    label = _LABEL[fmt]
+    for magic, what in _SIGNATURES.items():
+        if head.startswith(magic):
+            raise _unreadable(path, f"it is {what}, not {label} mesh")
+    binary = b"\0" in head[:512]
+    what = "binary data" if binary else f"text starting {_first_line(head)!r}"
+    if fmt == "abaqus":
+        if binary or not any(ln.lstrip().startswith(b"*") for ln in head.splitlines()):
+            raise _unreadable(path, f"not {label} mesh ({what}, no *KEYWORD line)")
+        return
+    starts = _HEADS[fmt]
+    found = (head.lstrip().startswith(starts) if fmt == "gmsh"
+             else any(s in head for s in starts))
+    if not found:
+        want = " or ".join(s.decode() for s in starts)
+        raise _unreadable(path, f"not {label} mesh ({what}, no {want} "
+                                f"{'at the start' if fmt == 'gmsh' else 'element'})")
+    if fmt == "gmsh":  # every section ends with $End...; the last line of a whole file is one
+        lines = [ln for ln in tail.split(b"\n") if ln.startswith(b"$")]
+        last = tail.rstrip().rsplit(b"\n", 1)[-1]
+        if not last.startswith(b"$End"):
+            opened = [ln.strip().decode("ascii", "replace") for ln in lines
+                      if not ln.startswith(b"$End")]
+            where = f"inside its {opened[-1]} section" if opened else "inside a section"
+            raise _unreadable(path, f"the file is truncated: it ends {where}, "
+                                    "without the closing $End line")
+    elif _TAILS[fmt] not in tail:
+        raise _unreadable(path, "the file is truncated: it does not end with "
+                                f"{_TAILS[fmt].decode()}")
+
+
+def _read(path: Path, fmt: str):
+    """meshio.read, with every failure (even its SystemExit) as one `MeshFileError`."""
+    import contextlib
+    import io as _io
+
+    import meshio
+
+    said = _io.StringIO()     # meshio prints its own complaint before it raises or exits
+    try:
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            mesh = meshio.read(path, file_format=fmt)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, or even exits
+        why = " ".join(said.getvalue().split())
+        if fmt == "abaqus" and isinstance(exc, KeyError) and exc.args:
+            why = f"an element references node {exc.args[0]}, which no *NODE line defines"
+        elif not isinstance(exc, SystemExit) and str(exc).strip():
+            why = (why + "; " if why else "") + f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+        raise _unreadable(path, f"meshio's {fmt} reader failed"
+                          + (f" ({why[:300]})" if why else " (damaged or not this format)")
+                          ) from None
+    return mesh
+
+
+def _check_content(path: Path, points, cells) -> None:
+    """Points 3-D and finite, connectivity inside the points: `MeshError` naming the file."""
+    name = str(path)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise MeshError(f"{name!r} is a {points.shape[-1] if points.ndim == 2 else '?'}-D mesh; "
+                        "a body needs 3-D points")
+    if points.shape[0] == 0:
+        raise MeshError(f"{name!r} holds no points")
+    bad = ~np.all(np.isfinite(points), axis=1)
+    if bad.any():
+        first = np.flatnonzero(bad)[:3]
+        raise MeshError(
+            f"{name!r}: {int(bad.sum())} node(s) have NaN or infinite coordinates (first: "
+            + ", ".join(f"node {i} at {_xyz(points[i])}" for i in first) + ")"
+        )
+    n = points.shape[0]
+    out = (cells < 0) | (cells >= n)
+    if out.any():
+        c = int(np.flatnonzero(out.any(axis=1))[0])
+        raise MeshError(
+            f"{name!r}: {int(out.any(axis=1).sum())} cell(s) reference nodes that do not exist "
+            f"(first: cell {c} -> {cells[c].tolist()}; the file has {n} nodes, 0-based "
+            f"indices 0..{n - 1})"
+        )
+
+
+def load_mesh(path, *, drop_orphans: bool = False, merge: bool = False) -> Body:
     """Read a tetrahedral mesh file into a checked `Body`.
 
     Parameters
@@ -64,6 +183,11 @@ def load_mesh(path, *, drop_orphans: bool = False) -> Body:
     drop_orphans : bool, optional
         Remove nodes that belong to no tetrahedron (renumbering the rest)
         instead of raising `MeshError`.
+    merge : bool, optional
+        Merge coincident nodes (closer than `coincident_tolerance`: an
+        unmerged export, which is a crack in the body) and renumber the
+        cells, with a `ModalsuperWarning` giving the count, instead of
+        raising `MeshError`. Cells that become copies of another are dropped.
 
     Returns
     -------
@@ -74,33 +198,45 @@ def load_mesh(path, *, drop_orphans: bool = False) -> Body:
 
     Raises
     ------
-    FileNotFoundError
-        The path does not exist.
+    InputFileError
+        The path does not exist or is a folder.
+    MeshFileError
+        (an `InputFileError` and a `MeshError`) The file is empty, is
+        something else under a mesh name (an image, text, binary data), is
+        truncated, or meshio cannot read it.
     MeshError
-        The file is empty or unreadable, holds no tetrahedra, mixes tetra and
-        tetra10, or fails `check_body` (several pieces, orphan nodes, NaN
-        coordinates, degenerate cells).
-    """
-    import meshio
+        The content is not a body: no tetrahedra, tetra mixed with tetra10,
+        2-D points, NaN or infinite coordinates, a connectivity index outside
+        the nodes, coincident nodes (unless ``merge``), or `check_body` fails
+        (several pieces, orphan nodes, degenerate cells).
 
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from modalsuper.geometry.structured import box_mesh
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> (d / "notes.msh").write_text("my mesh, to do")
+    14
+    >>> try:
+    ...     load_mesh(d / "notes.msh")
+    ... except InputFileError as exc:
+    ...     print(str(exc).replace(str(d), "D"))
+    cannot read mesh file 'D/notes.msh': not a gmsh .msh mesh (text starting 'my mesh, to do',
+    no $MeshFormat or $Comments at the start)
+    >>> load_mesh(save(box_mesh(1.0, 0.5, 0.5, n=2), d / "box.msh")).n_points
+    27
+    """
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"mesh file not found: {str(path)!r}")
+        raise InputFileError(f"mesh file not found: {str(path)!r}")
     fmt = _format_of(path)
+    if path.is_dir():
+        raise InputFileError(f"cannot read mesh file {str(path)!r}: it is a folder, "
+                             f"not a {fmt} file")
     if path.stat().st_size == 0:
-        raise MeshError(f"mesh file {str(path)!r} is empty")
-    import contextlib
-    import io as _io
-
-    said = _io.StringIO()     # meshio prints its own complaint before it raises or exits
-    try:
-        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
-            mesh = meshio.read(path, file_format=fmt)
-    except (Exception, SystemExit) as exc:  # meshio raises many types, or even exits
-        why = " ".join(said.getvalue().split()) or (
-            f"{type(exc).__name__}: {exc}" if not isinstance(exc, SystemExit) else "")
-        raise MeshError(f"cannot read {str(path)!r} as {fmt}"
-                        + (f" ({why})" if why else "")) from exc
+        raise _unreadable(path, "the file is empty")
+    _sniff(path, fmt)
+    mesh = _read(path, fmt)
 
     blocks = [(i, b) for i, b in enumerate(mesh.cells) if b.type in _TET]
     dropped = {}
@@ -122,39 +258,47 @@ def load_mesh(path, *, drop_orphans: bool = False) -> Body:
         )
     cells = np.concatenate([b.data for _, b in blocks]).astype(np.int64)
     points = np.asarray(mesh.points, dtype=np.float64)
-    if points.shape[1] == 2:
-        raise MeshError(f"{str(path)!r} is a 2-D mesh; a body needs 3-D points")
+    _check_content(path, points, cells)
     regions = _read_regions(mesh, blocks)
     node_sets = {k: np.asarray(v, dtype=np.int64) for k, v in mesh.point_sets.items()}
     landmarks = {}
     side = sidecar_path(path)
     if side.exists():
-        meta = json.loads(side.read_text())
-        landmarks = meta.get("landmarks", {})
-        node_sets.update(meta.get("node_sets", {}))
+        try:
+            meta = json.loads(side.read_text())
+            landmarks = meta.get("landmarks", {})
+            node_sets.update(meta.get("node_sets", {}))
+        except (ValueError, AttributeError, OSError) as exc:
+            raise MeshFileError(f"cannot read the sidecar {str(side)!r} of the mesh "
+                                f"({type(exc).__name__}: {exc}); fix or delete it") from None
 
+    body = Body(points, cells, regions=regions, landmarks=landmarks, node_sets=node_sets)
+    if merge:
+        m = merge_coincident_nodes(body)
+        if m.n_merged:
+            msg = (f"load_mesh: merged {m.n_merged} coincident node(s) of {path.name} "
+                   f"(distance <= {m.tol:.3g} m)"
+                   + (f", dropped {m.n_duplicate_cells} duplicate cell(s)"
+                      if m.n_duplicate_cells else ""))
+            log.info(msg)
+            warnings.warn(msg, ModalsuperWarning, stacklevel=2)
+        body = m.body
     if drop_orphans:
-        used = np.zeros(len(points), dtype=bool)
-        used[cells.ravel()] = True
+        used = np.zeros(body.n_points, dtype=bool)
+        used[body.cells.ravel()] = True
         if not used.all():
             new = np.cumsum(used) - 1
             warnings.warn(f"load_mesh: dropped {int((~used).sum())} orphan node(s)", stacklevel=2)
-            points, cells = points[used], new[cells]
-            node_sets = {k: new[v[used[v]]] for k, v in node_sets.items()}
-
-    bad = ~np.all(np.isfinite(points), axis=1)
-    if bad.any():  # orientation needs finite points; report NaN first
-        raise MeshError(
-            f"{int(bad.sum())} node(s) have NaN or infinite coordinates "
-            f"(first: node {int(np.flatnonzero(bad)[0])})"
-        )
-    cells, n_flipped = orient_cells(points, cells)
+            body = Body(body.points[used], new[body.cells], regions=body.regions,
+                        landmarks=body.landmarks,
+                        node_sets={k: new[v[used[v]]] for k, v in body.node_sets.items()})
+    cells, n_flipped = orient_cells(body.points, body.cells)
     if n_flipped:
         warnings.warn(
             f"load_mesh: flipped {n_flipped} negatively oriented cell(s) of {path.name}",
             stacklevel=2,
         )
-    body = Body(points, cells, regions=regions, landmarks=landmarks, node_sets=node_sets)
+        body = replace(body, cells=cells)
     return check_body(body)
 
 
