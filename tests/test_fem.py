@@ -87,8 +87,8 @@ def test_material_validation(kw, match):
 def test_material_type_and_locking_warning():
     with pytest.raises(TypeError, match="E must be a real number"):
         Material(E="1e6", nu=0.3, rho=1.0)
-    with pytest.warns(LockingWarning, match="volumetric locking"):
-        Material(E=1e6, nu=0.46, rho=1000.0)
+    with pytest.warns(LockingWarning, match="volumetric locking"):  # at assembly: P1 or P2
+        FEModel.from_body(BODIES["P1"], Material(E=1e6, nu=0.46, rho=1000.0))
 
 
 # -- mass ---------------------------------------------------------------------

@@ -359,8 +359,7 @@ def test_nearly_incompressible_p2():
     that is the discretisation's physics, not an error: the oracle is the dense eigh of the
     same (K, M), and conservation."""
     with pytest.warns(LockingWarning):
-        mat = Material(1e6, 0.49, 1000.0)
-    model = FEModel.from_body(_bar(), mat)
+        model = FEModel.from_body(_bar(), Material(1e6, 0.49, 1000.0))
     basis = ModalBasis.compute(model, n_modes=30)
     np.testing.assert_allclose(basis.omega, _dense_omega(model)[:30], rtol=FREQ_RTOL)
     load = Load.build(model.body, PointForce(POINT), DIRECTION, HalfSine(1e-3, 2e-3, 1.0))

@@ -70,9 +70,10 @@ class Material:
     E : float
         Young's modulus, Pa (> 0).
     nu : float
-        Poisson's ratio (-1 < nu < 0.5). Above 0.45 a `LockingWarning` is
-        issued: linear (P1) tetrahedra lock volumetrically and come out far
-        too stiff; use P2.
+        Poisson's ratio (-1 < nu < 0.5). Above 0.45, `FEModel.from_body`
+        issues a `LockingWarning` worded for the element order it assembles:
+        linear (P1) tetrahedra lock volumetrically and come out far too
+        stiff (use P2); P2 locks much less but still stiffens as nu -> 0.5.
     rho : float
         Density, kg/m³ (> 0).
 
@@ -103,13 +104,6 @@ class Material:
                     f"Material {name}={value!r}{unit} is invalid: need finite {rng}"
                 )
             object.__setattr__(self, name, value)
-        if self.nu > LOCKING_NU:
-            warnings.warn(
-                f"Material nu={self.nu} > {LOCKING_NU}: nearly incompressible; linear "
-                "(P1) tetrahedra suffer volumetric locking (far too stiff), use order 2",
-                LockingWarning,
-                stacklevel=3,
-            )
 
     @property
     def lam(self) -> float:
@@ -181,6 +175,23 @@ def _cell_materials(body, material):
             f"{n2} covered more than once (regions {list(material)})"
         )
     return MappingProxyType(dict(material)), index
+
+
+def _warn_locking(materials, order):
+    """A `LockingWarning` for each material with nu > LOCKING_NU, worded for the element order."""
+    for name, mat in materials.items():
+        if mat.nu <= LOCKING_NU:
+            continue
+        where = "" if name == WHOLE_BODY else f" (region {name!r})"
+        if order == 1:
+            advice = ("linear (P1) tetrahedra suffer volumetric locking (far too stiff): "
+                      "use order 2")
+        else:
+            advice = ("quadratic (P2) tetrahedra lock far less than P1 but still stiffen as "
+                      "nu -> 0.5: check the frequencies under mesh refinement; nu close to 0.5 "
+                      "needs a mixed (u-p) formulation, which modalsuper does not provide")
+        warnings.warn(f"Material nu={mat.nu}{where} > {LOCKING_NU}: nearly incompressible; "
+                      + advice, LockingWarning, stacklevel=3)
 
 
 def _check_geometry(body, curved):
@@ -309,6 +320,7 @@ class FEModel:
         rho = np.array([m.rho for m in mats])[index]
         curved = curved_cells(body)
         _check_geometry(body, curved)
+        _warn_locking(materials, body.order)
         if assembler == "numba":
             K, M = _assemble_numba(body, lam, mu, rho, curved)
         else:
