@@ -16,7 +16,7 @@ InputError True E must be > 0 Pa, got -1.0
 from __future__ import annotations
 
 __all__ = ["ModalsuperError", "InputError", "InputTypeError", "InputKeyError",
-           "InputFileError", "ModalsuperWarning"]
+           "InputFileError", "ModalsuperWarning", "CacheWarning"]
 
 
 class ModalsuperError(Exception):
@@ -44,3 +44,7 @@ class InputFileError(ModalsuperError, FileNotFoundError):
 
 class ModalsuperWarning(UserWarning):
     """Base of the package's warnings."""
+
+
+class CacheWarning(ModalsuperWarning):
+    """A cache location or file could not be used (the result is computed without it)."""

@@ -12,10 +12,15 @@ The key hashes everything that determines the basis: points, cells,
 materials per region (and the material of every cell), the constraint (its
 region's cells, free motions and reference point), the assembler,
 ``n_modes`` or ``f_max``, the solver tolerance and shift, and
-`FORMAT_VERSION`. The checksum hashes the stored arrays and every other
-attribute (format version, key, rigid labels, info), so a file that was
-truncated, corrupted, edited or written for another key is detected: it is
-reported with a warning and the basis is recomputed.
+`FORMAT_VERSION`. The checksum (attribute ``checksum``) hashes every dataset
+of the file (name, dtype, shape, bytes, its attributes) and every other file
+attribute (format version, key, rigid labels, info, and any attribute added
+later), so a file that was truncated, corrupted, edited, extended or written
+for another key is detected: it is reported with a `CacheWarning`, the basis
+is recomputed and the file replaced. A file of an older `FORMAT_VERSION` is
+recomputed and replaced quietly (an upgrade, not damage). An unusable cache
+location (`modalsuper.cache.usable_cache_dir`) gives one `CacheWarning` and the
+basis is computed without the cache.
 """
 
 from __future__ import annotations
@@ -26,9 +31,9 @@ import warnings
 
 import numpy as np
 
-from ..cache import atomic_path, cache_dir as _cache_root, content_hash
+from ..cache import atomic_path, content_hash, usable_cache_dir
 from .basis import ModalBasis
-from ..errors import InputError, ModalsuperWarning
+from ..errors import CacheWarning, InputError
 
 __all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "model_fingerprint",
            "FORMAT_VERSION", "CacheWarning"]
@@ -36,12 +41,13 @@ __all__ = ["get_basis", "basis_key", "save_basis", "load_basis", "model_fingerpr
 log = logging.getLogger(__name__)
 
 #: Bump when the stored layout or the meaning of a stored value changes
-#: (2: the checksum covers the attributes, the key the insert's cells).
-FORMAT_VERSION = 2
+#: (2: the checksum covers the attributes, the key the insert's cells; 3: the
+#: checksum covers every dataset and every attribute, by name, not a fixed list).
+FORMAT_VERSION = 3
 
 
-class CacheWarning(ModalsuperWarning):
-    """A cache file could not be used (it is recomputed)."""
+class _OlderFormat(Exception):
+    """A cache file of an older FORMAT_VERSION: recomputed quietly."""
 
 
 def basis_key(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None) -> str:
@@ -67,42 +73,93 @@ def model_fingerprint(model):
     return [mats, np.asarray(model.material_index), cons, model.assembler]
 
 
-_ATTRS = ("format_version", "key", "rigid_labels", "info")
+_DATASETS = ("omega", "phi", "phi0", "mode_numbers")
 
 
-def _checksum(arrays, attrs) -> str:
-    """Hash of the stored arrays and the attributes `_ATTRS` (as stored)."""
-    return content_hash(*arrays, *(str(attrs[name]) for name in _ATTRS))
+def _attr_part(value):
+    """An HDF5 attribute value as a hashable part (numpy scalars as Python values)."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "surrogateescape")
+    if isinstance(value, np.ndarray):
+        return value
+    if isinstance(value, np.generic):
+        return [type(value).__name__, value.item()]
+    return [type(value).__name__, value]
+
+
+def _checksum(f) -> str:
+    """Hash of every dataset (name, dtype, shape, bytes, attributes) and every file attribute
+    but ``checksum`` itself, in name order, of the open HDF5 file `f`."""
+    parts = []
+    for name in sorted(f.keys()):
+        ds = f[name]
+        parts += ["dataset", name, np.asarray(ds)]
+        parts += [["attr", a, _attr_part(ds.attrs[a])] for a in sorted(ds.attrs)]
+    for a in sorted(f.attrs):
+        if a != "checksum":
+            parts.append(["attr", a, _attr_part(f.attrs[a])])
+    return content_hash(*parts)
 
 
 def save_basis(basis: ModalBasis, path, key: str) -> None:
-    """Write `basis` atomically to the HDF5 file `path` under `key`."""
+    """Write `basis` atomically to the HDF5 file `path` under `key`.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+    path : str or path-like
+        The ``.h5`` file to write (replaced atomically).
+    key : str
+        The `basis_key` it is stored under (an attribute, covered by the checksum).
+    """
     import h5py
 
     arrays = [basis.omega, basis.phi, basis.phi0, basis.mode_numbers]
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
-            for name, a in zip(("omega", "phi", "phi0", "mode_numbers"), arrays):
+            for name, a in zip(_DATASETS, arrays):
                 f.create_dataset(name, data=a)
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["key"] = key
             f.attrs["rigid_labels"] = json.dumps(list(basis.rigid_labels))
             f.attrs["info"] = json.dumps(basis.info, default=repr)
-            f.attrs["checksum"] = _checksum(arrays, f.attrs)
+            f.attrs["checksum"] = _checksum(f)
 
 
 def load_basis(path, key: str) -> ModalBasis:
-    """Read a basis written by `save_basis`; `ValueError` if it is not the one for `key`."""
+    """Read a basis written by `save_basis`.
+
+    Parameters
+    ----------
+    path : str or path-like
+    key : str
+        The key the caller expects (`basis_key`).
+
+    Returns
+    -------
+    ModalBasis
+        ``info["cache"]`` is `path`.
+
+    Raises
+    ------
+    InputError
+        The file is of another key, fails its checksum (an edited array or
+        attribute, an added or missing dataset) or lacks a part.
+    """
     import h5py
 
     with h5py.File(path, "r") as f:
-        if int(f.attrs["format_version"]) != FORMAT_VERSION:
-            raise InputError(f"format version {f.attrs['format_version']} != {FORMAT_VERSION}")
+        version = int(f.attrs["format_version"])
+        if version < FORMAT_VERSION:
+            raise _OlderFormat(f"format version {version} < {FORMAT_VERSION}")
+        if version != FORMAT_VERSION:
+            raise InputError(f"format version {version} != {FORMAT_VERSION}")
         if f.attrs["key"] != key:
             raise InputError(f"the file holds the basis for key {f.attrs['key']}, not {key}")
-        arrays = [np.asarray(f[name]) for name in ("omega", "phi", "phi0", "mode_numbers")]
-        if _checksum(arrays, f.attrs) != f.attrs["checksum"]:
-            raise InputError("checksum mismatch: the stored arrays or attributes are corrupted")
+        if "checksum" not in f.attrs or _checksum(f) != f.attrs["checksum"]:
+            raise InputError("checksum mismatch: the stored arrays or attributes are corrupted "
+                             "or were edited")
+        arrays = [np.asarray(f[name]) for name in _DATASETS]
         labels = tuple(json.loads(f.attrs["rigid_labels"]))
         info = json.loads(f.attrs["info"])
     info["cache"] = str(path)
@@ -135,19 +192,29 @@ def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
         basis = ModalBasis.compute(model, progress=progress, **kwargs)
         basis.info["cache_hit"] = False
         return basis
+    folder = usable_cache_dir(cache_dir, sub="bases", write=False)
+    if folder is None:  # an unusable location: warned once, computed without the cache
+        basis = ModalBasis.compute(model, progress=progress, **kwargs)
+        basis.info["cache_hit"] = False
+        return basis
     key = basis_key(model, **kwargs)
-    path = _cache_root(cache_dir, sub="bases") / f"{key}.h5"
+    path = folder / f"{key}.h5"
     if path.exists():
         try:
             basis = load_basis(path, key)
             basis.info["cache_hit"] = True
             log.info("modal basis read from %s", path)
             return basis
+        except _OlderFormat as exc:  # an upgrade: recompute and replace, no warning
+            log.info("modal-basis cache file %s is of an older format (%s); recomputing",
+                     path, exc)
         except Exception as exc:  # any unreadable file is recomputed, never trusted
             warnings.warn(f"modal-basis cache file {path} is unusable ({exc}); recomputing",
                           CacheWarning, stacklevel=2)
     basis = ModalBasis.compute(model, progress=progress, **kwargs)
     basis.info["cache_hit"] = False
+    if usable_cache_dir(cache_dir, sub="bases", write=True) is None:
+        return basis  # a read-only cache folder: warned once, not stored
     try:
         save_basis(basis, path, key)
     except OSError as exc:

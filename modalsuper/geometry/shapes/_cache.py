@@ -122,7 +122,10 @@ def cached_body(kind: str, params: dict, build: Callable[[], Body], *, cache: bo
     if not cache:
         return build()
     meta = json.dumps({"kind": kind, "params": params}, sort_keys=True)
-    path = cache_dir() / f"{kind}-{cache_key(kind, params, gmsh_version())}.npz"
+    folder = _cache.usable_cache_dir(sub="meshes", write=False)
+    if folder is None:  # an unusable cache location: warned once, meshed without the cache
+        return build()
+    path = folder / f"{kind}-{cache_key(kind, params, gmsh_version())}.npz"
     if path.exists():
         try:
             body = load_body(path, meta)
