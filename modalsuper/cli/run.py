@@ -4,15 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import InputError
 from ._progress import add_progress_options, progress_printer
 
 
 def add_parser(sub):
     p = sub.add_parser("run", help="run a scene file (TOML) and write its results",
                        description="Run a scene: body, material, modes, load, time window and "
-                                   "sensors from a TOML file; write DIR/results.h5 and one CSV "
-                                   "per sensor (t,x,y,z).")
+                                   "sensors from a TOML file; write DIR/results.h5, one CSV "
+                                   "per sensor (t,x,y,z) and DIR/run.json (the manifest, "
+                                   "written last).")
     p.add_argument("scene", metavar="SCENE",
                    help="a scene file (TOML) or a built-in scene: horse-wall, horse-wall-free, bar-tap")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
@@ -22,26 +22,13 @@ def add_parser(sub):
     return p
 
 
-def _check_writable(out: Path) -> None:
-    """`out` can be created and written to, or an InputError naming it (before heavy work)."""
-    import tempfile
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
-            pass
-    except OSError as exc:
-        raise InputError(f"--out {str(out)!r} is not a writable folder "
-                         f"({exc.strerror or type(exc).__name__})") from None
-
-
 def run(args) -> int:
-    from ..workflows.run import run_scene, write_results
+    from ..workflows.run import check_run, run_scene, write_results
     from ..workflows.scene import Scene, resolve_scene
 
     say = progress_printer(args)
     scene = Scene.from_toml(resolve_scene(args.scene))     # errors: one line, exit 2 (main)
-    _check_writable(args.out)                              # before any meshing or solving
+    check_run(scene, args.out)                             # --out, sizes: before any meshing
     result = run_scene(scene, cache=not args.no_cache, progress=say)
     path = write_results(result, args.out)
     if not args.quiet:
@@ -51,5 +38,6 @@ def run(args) -> int:
               f"{tr['f_max_kept_hz']:.4g} Hz; load participation omitted "
               f"{tr['load_participation_omitted']:.3g}")
         print("timings " + "  ".join(f"{k} {v:.2f}s" for k, v in result.timings_s.items()))
-        print(f"wrote {path} and {sum(len(s.names) for s in result.signals.values())} CSV file(s)")
+        print(f"wrote {path}, {sum(len(s.names) for s in result.signals.values())} CSV file(s) "
+              f"and {path.parent / 'run.json'}")
     return 0

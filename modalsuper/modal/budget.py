@@ -150,7 +150,8 @@ def available_memory():
     return None, "unknown"
 
 
-def check_eigen_budget(budget: EigenBudget, *, available="auto", what="n_modes") -> EigenBudget:
+def check_eigen_budget(budget: EigenBudget, *, available="auto", what="n_modes",
+                       limit_modes: bool = True) -> EigenBudget:
     """Refuse an eigen-solve that is too large for the model or the machine.
 
     Parameters
@@ -161,6 +162,9 @@ def check_eigen_budget(budget: EigenBudget, *, available="auto", what="n_modes")
         `tolerances.BUDGET_MEMORY_FRACTION`; None: no memory check.
     what : str, optional
         The parameter that asked for the modes, for the message.
+    limit_modes : bool, optional
+        Check the number of modes against `EigenBudget.max_modes` (False: the
+        memory only, e.g. for a mode count that is an estimate).
 
     Returns
     -------
@@ -183,7 +187,7 @@ def check_eigen_budget(budget: EigenBudget, *, available="auto", what="n_modes")
             avail *= tol.BUDGET_MEMORY_FRACTION
     else:
         avail = available
-    if budget.n_modes > budget.max_modes:
+    if limit_modes and budget.n_modes > budget.max_modes:
         n_el = budget.n_free - budget.n_rigid
         limit = ("more than the" if budget.n_free <= tol.DENSE_MAX_DOFS
                  else "more than half of the")

@@ -356,6 +356,8 @@ class RunOutput:
         The scene as the user gave it (stored in the manifest).
     info : dict, optional
         JSON-able extra entries of the manifest (under ``"info"``).
+    started : str, optional
+        When the run started (ISO 8601, UTC); default when the writing starts.
 
     Attributes
     ----------
@@ -367,8 +369,9 @@ class RunOutput:
         After a complete run: the earlier run's files removed.
     """
 
-    def __init__(self, out_dir, *, scene_text: str = "", info=None):
+    def __init__(self, out_dir, *, scene_text: str = "", info=None, started=None):
         self.path = Path(out_dir)
+        self.started = started
         self.scene_text = scene_text
         self.info = dict(info or {})
         self.files = {}
@@ -378,7 +381,7 @@ class RunOutput:
     # -- entering: remember the earlier run, then make it look not current ------------
     def __enter__(self) -> "RunOutput":
         out = check_run_output(self.path)
-        self.started = _now()
+        self.started = self.started or _now()
         previous, leftover = {}, None  # name -> the checksums an earlier run gave it
 
         def add(name, sha):

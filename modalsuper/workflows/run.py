@@ -17,9 +17,12 @@ pulse's response and of the free response).
 
 from __future__ import annotations
 
+import datetime as _dt
 import inspect
 import json
 import logging
+import math
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,15 +37,23 @@ from ..contact import RigidWall, solve_contact
 from ..fem.constraints import RigidInsert
 from ..fem.model import FEModel, Material
 from ..geometry import io, shapes
+from ..geometry.locate import locate_points
 from ..geometry.structured import cells_in_box
+from ..errors import InputError
+from ..modal.budget import (available_memory, check_eigen_budget, estimate_eigen,
+                            weyl_mode_count)
 from ..modal.cache import get_basis
+from ..report.output import MANIFEST, RunOutput, check_run_output
 from ..response.modal import modal_response, observe
 from ..sensors import Sensor, SensorSet
 from .scene import SceneError
 
-__all__ = ["run_scene", "RunResult", "write_results"]
+__all__ = ["run_scene", "RunResult", "write_results", "check_run", "check_body", "output_names"]
 
 log = logging.getLogger(__name__)
+
+#: Bytes of one CSV row of a sensor (t, x, y, z at 17 significant digits), for the disk check.
+_CSV_BYTES_PER_ROW = 100
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,6 +76,8 @@ class RunResult:
         Solver and response information.
     contact : ContactResult or None
         The collision, for ``[load] kind = "wall"``.
+    scene : Scene or None
+        The scene that was run (its text goes into the run manifest).
     """
 
     signals: dict
@@ -75,6 +88,7 @@ class RunResult:
     timings_s: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
     contact: object = None
+    scene: object = None
 
 
 def _build_body(spec):
@@ -102,6 +116,115 @@ def _build_body(spec):
             raise SceneError(f"[body.insert] box {ins['box']} holds no cell of the body")
         body = body.with_regions(insert=idx)
     return body
+
+
+def output_names(scene) -> list:
+    """The files a run of `scene` writes: ``results.h5``, one ``<sensor>.csv`` each, ``run.json``."""
+    return ["results.h5"] + [f"{s['name']}.csv" for s in scene.sensors] + [MANIFEST]
+
+
+def _n_samples(scene) -> int:
+    if "times" in scene.time:
+        return len(scene.time["times"])
+    return int(math.floor(scene.time["t_end"] * scene.time["fs"] * (1 + tol.UNIFORM_RTOL))) + 1
+
+
+def check_run(scene, out_dir=None, *, available="auto") -> None:
+    """Everything about a run that can be checked before the mesh exists.
+
+    The scene itself is validated when it is built (`Scene.from_dict`); this
+    adds what depends on the machine: the output folder (writable, no output
+    name taken by a folder, no foreign ``run.json``; `check_run_output`), the
+    memory of the signals (``n_sensors x 3 x n_t`` values) against the
+    available memory and their file size against the free disk space.
+
+    Parameters
+    ----------
+    scene : Scene
+    out_dir : path-like, optional
+        The output folder; not checked when None.
+    available : float, None or "auto", optional
+        Bytes of memory the run may use (``"auto"``: `available_memory` times
+        `tolerances.BUDGET_MEMORY_FRACTION`; None: not checked).
+
+    Raises
+    ------
+    InputError
+    """
+    n_t, n_s = _n_samples(scene), len(scene.sensors)
+    need = 8.0 * n_t * (3 * n_s + 1)
+    if isinstance(available, str) and available == "auto":
+        avail, source = available_memory()
+        avail = None if avail is None else avail * tol.BUDGET_MEMORY_FRACTION
+    else:
+        avail, source = available, "given"
+    if avail is not None and need > avail:
+        raise InputError(f"[time] {n_t} samples x {n_s} sensor(s) need {need / 2**30:.3g} GiB "
+                         f"of signals, more than the {avail / 2**30:.3g} GiB available "
+                         f"({source}); shorten t_end or lower fs")
+    if out_dir is not None:
+        out = check_run_output(out_dir, output_names(scene)[:-1])
+        disk = 2.0 * need + n_t * n_s * _CSV_BYTES_PER_ROW  # HDF5 + CSV, estimated
+        free = shutil.disk_usage(out).free
+        if disk > free:
+            raise InputError(f"--out {str(out)!r}: the results need about {disk / 2**30:.3g} GiB, "
+                             f"the disk has {free / 2**30:.3g} GiB free")
+
+
+def check_body(scene, body, *, available="auto"):
+    """What can only be checked once the mesh exists, before assembly.
+
+    The landmarks and node sets the scene names are the body's (for a mesh
+    file; a built-in shape's were checked with the scene), every sensor and
+    the load's point lie inside the body, and the eigen-solve fits the model
+    and the machine (`modalsuper.modal.budget.check_eigen_budget`).
+
+    Parameters
+    ----------
+    scene : Scene
+    body : Body
+        The scene's body (`run_scene` builds it).
+    available : float, None or "auto", optional
+        As in `check_eigen_budget`.
+
+    Returns
+    -------
+    SensorSet
+        The sensors, located (built once, reused by the run).
+
+    Raises
+    ------
+    SceneError, InputError, modalsuper.geometry.locate.OutsideBodyError
+    """
+    where = (f"mesh {scene.body['mesh'].name!r}" if "mesh" in scene.body
+             else f"shape {scene.body['shape']!r}")
+    scene.check_names(landmarks=body.landmarks, node_sets=body.node_sets, what=where)
+    sensors = [Sensor(s["name"], point=s.get("point"), landmark=s.get("landmark"),
+                      quantity=s["quantity"]) for s in scene.sensors]
+    sset = SensorSet.from_body(body, sensors)
+    ld = scene.load
+    if ld["kind"] == "force" and ("point" in ld or "landmark" in ld):
+        x = ld["point"] if "point" in ld else body.landmarks[ld["landmark"]]
+        locate_points(body, np.asarray(x, dtype=float)[None, :], names=["[load] point"])
+    n_free, n_rigid = 3 * body.n_points, 6
+    ins = scene.body["insert"]
+    if ins is not None and "insert" in body.regions:
+        n_ins = np.unique(body.cells[body.regions["insert"]]).size
+        n_free, n_rigid = n_free - 3 * n_ins + len(ins["free"]), len(ins["free"])
+    if "n_modes" in scene.modes:
+        k, what = int(scene.modes["n_modes"]), "[modes] n_modes"
+        check_eigen_budget(estimate_eigen(body.n_points, k, n_free=n_free, n_rigid=n_rigid),
+                           available=available, what=what)
+    else:  # f_max: Weyl's count, only for the memory (it is an upper estimate on a mesh)
+        m = scene.material
+        vol = float(body.signed_volumes().sum())
+        k = weyl_mode_count(vol, scene.modes["f_max"], m["E"], m["nu"], m["rho"])
+        b = estimate_eigen(body.n_points, 1, n_free=n_free, n_rigid=n_rigid)
+        k = int(min(max(k, 20), max(b.max_modes, 1)))
+        check_eigen_budget(estimate_eigen(body.n_points, k, n_free=n_free, n_rigid=n_rigid),
+                           available=available, limit_modes=False,
+                           what=f"[modes] f_max={scene.modes['f_max']!r} Hz (about {k} modes)")
+    return sset
 
 
 def _build_load(spec, model, basis, t_end):
@@ -154,12 +277,17 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
 
     say = progress or (lambda m: None)
     timings = {}
+    started = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+    check_run(scene)
     t0 = time.perf_counter()
     say(f"building the body ({scene.body.get('shape') or scene.body.get('mesh')}; meshing "
         "takes seconds unless cached)")
     body = _build_body(scene.body)
     timings["body"] = time.perf_counter() - t0
     say(f"body: {body!r}")
+    t0 = time.perf_counter()
+    sset_all = check_body(scene, body)      # sensors located, names and sizes checked
+    timings["check"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cons = None
     if scene.body["insert"] is not None:
@@ -176,15 +304,13 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     load, v0, contact = _build_load(scene.load, model, basis, t_rec)
     timings["load"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sensors = [Sensor(s["name"], point=s.get("point"), landmark=s.get("landmark"),
-                      quantity=s["quantity"]) for s in scene.sensors]
+    sensors = list(sset_all.sensors)
     # mode selection: frequency cut-off, then the negligible-contribution rule
     keep = np.ones(basis.n_modes, dtype=bool)
     f_cut = scene.modes.get("f_cut")
     if f_cut is not None:
         keep &= basis.freq <= f_cut
     n_cut = int((~keep).sum())
-    sset_all = SensorSet.from_body(body, sensors)
     rows = np.asarray(sset_all.C @ basis.phi)  # (3 n_s, n_modes)
     p = basis.phi.T @ effective_force(load) if load is not None else np.zeros(basis.n_modes)
     J = absolute_impulse(load)
@@ -229,15 +355,24 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
                     f_kept, truncation["nyquist_hz"])
     run_info = {"solver": basis.info.get("solver"), "cache_hit": bool(basis.info.get("cache_hit")),
                 "n_dofs": int(model.n_dofs), "n_rigid": int(basis.n_rigid),
-                "n_modes_basis": int(basis.n_modes), "response": jsonable(info)}
+                "n_modes_basis": int(basis.n_modes), "response": jsonable(info),
+                "started_utc": started}
     return RunResult(signals=signals, modes_used=np.asarray(modes_used),
                      n_skipped_negligible=int(negligible.sum()), n_skipped_cutoff=n_cut,
                      truncation=truncation, timings_s=timings, info=run_info,
-                     contact=contact)
+                     contact=contact, scene=scene)
 
 
 def write_results(result: RunResult, out_dir) -> Path:
-    """Write ``results.h5`` and one CSV per sensor (``<name>.csv``: t,x,y,z) to `out_dir`.
+    """Write ``results.h5``, one CSV per sensor (``<name>.csv``: t,x,y,z) and ``run.json``.
+
+    The files are written through a `modalsuper.report.output.RunOutput`:
+    each to a temporary name in the output folder, all renamed into place
+    once complete, then the files of an earlier run into the same folder that
+    this run did not write are removed (only those its ``run.json`` lists,
+    unchanged), and ``run.json`` is written last: the file names, sizes and
+    SHA-256, the scene's text, the package version, start and end time (UTC).
+    An interrupted write leaves no ``run.json`` and no partial file.
 
     HDF5 layout::
 
@@ -252,14 +387,18 @@ def write_results(result: RunResult, out_dir) -> Path:
         /contact attrs: energy_before, energy_after, work (J), max_penetration (m),
                rebound_velocity (3,) m/s, stability, dt (s), n_modes_contact
 
+    Parameters
+    ----------
+    result : RunResult
+    out_dir : path-like
+        The output folder (created if missing).
+
     Returns
     -------
     Path
         The HDF5 file.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "results.h5"
 
     def fill(f):
         first = next(iter(result.signals.values()))
@@ -275,7 +414,13 @@ def write_results(result: RunResult, out_dir) -> Path:
         if result.contact is not None:
             write_contact(f, result.contact)
 
-    write_h5(path, fill)
-    for sig in result.signals.values():
-        sig.to_csv(out)
-    return path
+    scene_text = getattr(result.scene, "source", "") or ""
+    with RunOutput(out, scene_text=scene_text, started=result.info.get("started_utc"),
+                   info={"run": jsonable(result.info), "modes_used": int(result.modes_used.size),
+                         "timings_s": result.timings_s}) as files:
+        with files.file("results.h5") as tmp:
+            write_h5(tmp, fill)
+        with files.folder() as tmp:
+            for sig in result.signals.values():
+                sig.to_csv(tmp)
+    return out / "results.h5"

@@ -35,7 +35,10 @@ Format (every table and key; ``*`` marks required ones)::
 from __future__ import annotations
 
 import inspect
+import json
+import math
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,9 +49,14 @@ else:  # pragma: no cover
 
 __all__ = ["Scene", "SceneError", "SHAPES", "builtin_scenes", "resolve_scene", "EXAMPLE"]
 
-from ..conventions import BODY_SHAPES as SHAPES  # noqa: E402  (re-exported)
+from ..conventions import BODY_SHAPES as SHAPES, MOTIONS  # noqa: E402  (re-exported)
+from ..contact import RigidWall
 from ..errors import ModalsuperError
+from ..fem.constraints import RigidInsert
+from ..fem.model import LockingWarning, Material
 from ..geometry import shapes
+from ..loads import Tabulated, WallImpact, history as pulse_history
+from ..report.output import check_file_names
 _NUM = (int, float)
 
 
@@ -103,7 +111,7 @@ class Scene:
     """A validated scene. Build with `Scene.from_toml` or `Scene.from_dict`.
 
     Attributes mirror the TOML tables (see the module docstring); paths are
-    absolute. `data` keeps the validated dictionary.
+    absolute. `source` is the scene's text (for the run manifest).
     """
 
     body: dict
@@ -114,6 +122,7 @@ class Scene:
     sensors: tuple
     outputs: dict = field(default_factory=lambda: {"signals": True})
     base_dir: Path = Path(".")
+    source: str = ""
 
     @classmethod
     def from_toml(cls, path) -> "Scene":
@@ -121,23 +130,48 @@ class Scene:
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f"scene file not found: {str(path)!r}")
+        text = path.read_text()
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise SceneError(f"{path}: not valid TOML: {exc}") from None
-        return cls.from_dict(data, base_dir=path.resolve().parent)
+        return cls.from_dict(data, base_dir=path.resolve().parent, source=text)
 
     @classmethod
-    def from_dict(cls, data, *, base_dir=".") -> "Scene":
-        """Validate a scene given as nested dicts (the parsed TOML)."""
+    def from_dict(cls, data, *, base_dir=".", source=None) -> "Scene":
+        """Validate a scene given as nested dicts (the parsed TOML).
+
+        Everything that can be checked without the mesh is checked here:
+        keys, types, finite numbers, the material, the insert's motions, the
+        load (its history sorted, its direction non-zero), sensor names usable
+        as file and HDF5 names, and, for a built-in shape, every landmark and
+        node set the scene names (`references`).
+
+        Parameters
+        ----------
+        data : dict
+        base_dir : path-like, optional
+            Folder of relative paths (the scene file's).
+        source : str, optional
+            The scene's text (kept in `source`; default a JSON dump of `data`).
+        """
         base_dir = Path(base_dir)
+        if source is None:
+            try:
+                source = json.dumps(data, sort_keys=True, indent=1, default=repr)
+            except (TypeError, ValueError):
+                source = repr(data)
         _check_table(data, "scene", {k: dict for k in ("body", "material", "modes", "load", "time",
                                                        "outputs")} | {"sensors": list},
                      required=("body", "material", "modes", "load", "time", "sensors"))
+        _check_finite(data)
         body = _body(data["body"], base_dir)
         _check_table(data["material"], "material", {"E": _NUM, "nu": _NUM, "rho": _NUM},
                      required=("E", "nu", "rho"))
         material = {k: float(v) for k, v in data["material"].items()}
+        with warnings.catch_warnings():  # the model build warns about locking, once
+            warnings.simplefilter("ignore", LockingWarning)
+            _valid("material", lambda: Material(**material))
         modes = _modes(data["modes"])
         load = _load(data["load"])
         time = _time(data["time"])
@@ -147,11 +181,89 @@ class Scene:
         names = [s["name"] for s in sensors]
         if len(set(names)) != len(names):
             raise SceneError(f"[[sensors]] names must be unique, got {names}")
+        _valid("[sensors]", lambda: check_file_names(names, "sensor name"))
         outputs = dict(data.get("outputs", {}))
         _check_table(outputs, "outputs", {"signals": bool})
         outputs.setdefault("signals", True)
-        return cls(body=body, material=material, modes=modes, load=load, time=time,
-                   sensors=sensors, outputs=outputs, base_dir=base_dir)
+        scene = cls(body=body, material=material, modes=modes, load=load, time=time,
+                    sensors=sensors, outputs=outputs, base_dir=base_dir, source=source)
+        if "shape" in body:
+            scene.check_names(landmarks=shapes.SHAPE_LANDMARKS[body["shape"]],
+                              node_sets=shapes.SHAPE_NODE_SETS[body["shape"]],
+                              what=f"shape {body['shape']!r}")
+        return scene
+
+    def references(self) -> tuple:
+        """The landmarks and node sets the scene names, as ``(where, kind, name)``.
+
+        `kind` is ``"landmark"`` or ``"node set"``; `where` the table and key
+        (``"[sensors[0]] landmark"``).
+        """
+        refs = [(f"[sensors[{i}]] landmark", "landmark", s["landmark"])
+                for i, s in enumerate(self.sensors) if "landmark" in s]
+        ld = self.load
+        if ld["kind"] == "force":
+            if "landmark" in ld:
+                refs.append(("[load] landmark", "landmark", ld["landmark"]))
+            if "node_set" in ld:
+                refs.append(("[load] node_set", "node set", ld["node_set"]))
+        elif ld["kind"] == "pulse":
+            refs.append(("[load] patch", "node set", ld.get("patch", "wall_patch")))
+        elif ld.get("candidates", "auto") != "auto":
+            refs.append(("[load] candidates", "node set", ld["candidates"]))
+        return tuple(refs)
+
+    def check_names(self, *, landmarks, node_sets, what="the body") -> None:
+        """Every landmark and node set of `references` is among the given names.
+
+        Parameters
+        ----------
+        landmarks, node_sets : iterable of str
+            The names the body has (or, for a built-in shape, will have).
+        what : str, optional
+            The body, for the message.
+
+        Raises
+        ------
+        SceneError
+            Naming the table and key, the unknown name and the known ones.
+        """
+        known = {"landmark": sorted(landmarks), "node set": sorted(node_sets)}
+        for where, kind, name in self.references():
+            if name not in known[kind]:
+                raise SceneError(f"{where} {name!r} is not a {kind} of {what}; known: "
+                                 f"{known[kind] or 'none'}")
+
+
+def _valid(table, make):
+    """``make()``, with a user error of the value objects re-raised as a SceneError of `table`."""
+    try:
+        return make()
+    except ModalsuperError as exc:
+        where = table if table.startswith("[") else f"[{table}]"
+        raise SceneError(f"{where} {exc}") from None
+
+
+def _check_finite(x, path=()):
+    """No NaN or infinity anywhere in the scene (TOML allows nan and inf)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        raise SceneError(f"{_where(path)}={x!r}: must be a finite number (TOML nan and inf are not)")
+    items = x.items() if isinstance(x, dict) else enumerate(x) if isinstance(x, list) else ()
+    for k, v in items:
+        _check_finite(v, path + (k,))
+
+
+def _where(path) -> str:
+    """``("body", "insert", "box", 0, 1)`` -> ``"[body.insert] box[0][1]"``."""
+    def join(parts):
+        out = ""
+        for p in parts:
+            out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+        return out
+    last = max((i for i, p in enumerate(path) if isinstance(p, str)), default=0)
+    if last == 0:
+        return f"[{join(path)}]"
+    return f"[{join(path[:last])}] {join(path[last:])}"
 
 
 def _body(d, base_dir):
@@ -188,8 +300,15 @@ def _body(d, base_dir):
         if not (isinstance(box, list) and len(box) == 2):
             raise SceneError(f"[body.insert] box must be [[x0, y0, z0], [x1, y1, z1]], got {box!r}")
         lo, hi = _vec3(box[0], "[body.insert] box[0]"), _vec3(box[1], "[body.insert] box[1]")
-        free = tuple(ins.get("free", ["x"]))
-        out["insert"] = {"box": (lo, hi), "free": free}
+        if not all(a < b for a, b in zip(lo, hi)):
+            raise SceneError(f"[body.insert] box must have box[0] < box[1] in x, y and z, "
+                             f"got {box!r}")
+        free = ins.get("free", ["x"])
+        if not all(isinstance(m, str) for m in free):
+            raise SceneError(f"[body.insert] free must be an array of motion names from "
+                             f"{list(MOTIONS)}, got {free!r}")
+        free = _valid("body.insert", lambda: RigidInsert("insert", free=tuple(free))).free
+        out["insert"] = {"box": (lo, hi), "free": tuple(free)}
     return out
 
 
@@ -221,12 +340,16 @@ def _load(d):
         _check_table(d, "load", _WALL, required=("speed",))
         if "normal" in d:
             _vec3(d["normal"], "[load] normal")
+        _valid("load", lambda: RigidWall(**{k: v for k, v in d.items() if k != "kind"}))
     elif d["kind"] == "pulse":
         _check_table(d, "load", _PULSE, required=("speed",))
+        _valid("load", lambda: WallImpact(**{k: v for k, v in d.items() if k != "kind"}))
     elif d["kind"] == "force":
         _check_table(d, "load", _FORCE, required=("direction",))
         _one_of(d, ("point", "landmark", "node_set"), "load")
-        _vec3(d["direction"], "[load] direction")
+        direction = _vec3(d["direction"], "[load] direction")
+        if not any(direction):
+            raise SceneError(f"[load] direction must be a non-zero vector, got {d['direction']!r}")
         if "point" in d:
             _vec3(d["point"], "[load] point")
         if "history" in d:
@@ -237,11 +360,17 @@ def _load(d):
             if not all(isinstance(r, list) and len(r) == 2 and all(_is(x, _NUM) for x in r)
                        for r in h):
                 raise SceneError(f"[load] history must be an array of [t, f] pairs, got {h!r}")
+            if not h:
+                raise SceneError("[load] history must hold at least two [t, f] pairs, got []")
+            _valid("load", lambda: Tabulated([r[0] for r in h], [r[1] for r in h]))
         else:
             for k in ("duration",):
                 if k not in d:
                     raise SceneError(f"missing required key {k!r} in [load] (kind = \"force\")")
             _one_of(d, ("impulse", "peak"), "load")
+            _valid("load", lambda: pulse_history(d.get("shape", "half-sine"), d.get("start", 0.0),
+                                                 d["duration"], impulse=d.get("impulse"),
+                                                 peak=d.get("peak")))
     else:
         raise SceneError(f"[load] kind must be \"wall\", \"pulse\" or \"force\", "
                          f"got {d['kind']!r}")

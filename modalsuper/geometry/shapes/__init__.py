@@ -13,6 +13,13 @@ from .._gmsh import GmshUnavailableError
 from .camel import CAMEL_PARAMETERS, CAMEL_INSERT_BOX, camel
 from .horse import DEFAULT_INSERT_BOX, HORSE_PARAMETERS, horse
 from .primitives import bar, sphere
+from ._cad import LANDMARKS
+
+#: The landmarks and node sets of the body each built-in shape returns: known
+#: before meshing, so a scene naming another one is refused before any work.
+SHAPE_LANDMARKS = {"horse": LANDMARKS, "camel": LANDMARKS, "sphere": (), "bar": ()}
+SHAPE_NODE_SETS = {"horse": ("wall_patch",), "camel": ("wall_patch",), "sphere": ("wall_patch",),
+                   "bar": ("wall_patch",)}
 
 __all__ = [
     "horse",
@@ -24,4 +31,6 @@ __all__ = [
     "HORSE_PARAMETERS",
     "CAMEL_PARAMETERS",
     "GmshUnavailableError",
+    "SHAPE_LANDMARKS",
+    "SHAPE_NODE_SETS",
 ]
