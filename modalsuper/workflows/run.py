@@ -177,7 +177,8 @@ def check_body(scene, body, *, available="auto"):
     The landmarks and node sets the scene names are the body's (for a mesh
     file; a built-in shape's were checked with the scene), every sensor and
     the load's point lie inside the body, and the eigen-solve fits the model
-    and the machine (`modalsuper.modal.budget.check_eigen_budget`).
+    and the machine (`modalsuper.modal.budget.check_eigen_budget`; checked
+    first: it is arithmetic on the node count).
 
     Parameters
     ----------
@@ -199,13 +200,6 @@ def check_body(scene, body, *, available="auto"):
     where = (f"mesh {scene.body['mesh'].name!r}" if "mesh" in scene.body
              else f"shape {scene.body['shape']!r}")
     scene.check_names(landmarks=body.landmarks, node_sets=body.node_sets, what=where)
-    sensors = [Sensor(s["name"], point=s.get("point"), landmark=s.get("landmark"),
-                      quantity=s["quantity"]) for s in scene.sensors]
-    sset = SensorSet.from_body(body, sensors)
-    ld = scene.load
-    if ld["kind"] == "force" and ("point" in ld or "landmark" in ld):
-        x = ld["point"] if "point" in ld else body.landmarks[ld["landmark"]]
-        locate_points(body, np.asarray(x, dtype=float)[None, :], names=["[load] point"])
     n_free, n_rigid = 3 * body.n_points, 6
     ins = scene.body["insert"]
     if ins is not None and "insert" in body.regions:
@@ -224,6 +218,13 @@ def check_body(scene, body, *, available="auto"):
         check_eigen_budget(estimate_eigen(body.n_points, k, n_free=n_free, n_rigid=n_rigid),
                            available=available, limit_modes=False,
                            what=f"[modes] f_max={scene.modes['f_max']!r} Hz (about {k} modes)")
+    sensors = [Sensor(s["name"], point=s.get("point"), landmark=s.get("landmark"),
+                      quantity=s["quantity"]) for s in scene.sensors]
+    sset = SensorSet.from_body(body, sensors)
+    ld = scene.load
+    if ld["kind"] == "force" and ("point" in ld or "landmark" in ld):
+        x = ld["point"] if "point" in ld else body.landmarks[ld["landmark"]]
+        locate_points(body, np.asarray(x, dtype=float)[None, :], names=["[load] point"])
     return sset
 
 
