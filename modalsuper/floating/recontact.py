@@ -1,0 +1,247 @@
+"""When does a tumbling body come back to the wall?
+
+After a contact the free body leaves the wall, but a rotating body can swing a
+far part of itself back: the horse that pitches away at 0.16 rad/s while its
+centre of mass recedes at a few cm/s brings its hind end round. `wall_return`
+finds the first time, after the body has lifted off, at which a boundary node
+of the floating-frame motion (`FloatingResponse`) reaches the wall plane
+again, so that a record never lets the body pass through the wall.
+
+The search is conservative advancement, which cannot step over a touch: with
+``V`` a bound on the normal speed of every boundary node,
+
+    V = |c'| + Omega_max (r_max + U_max) + U'_max,
+
+(Omega_max = |L| / I_min, r_max the largest distance of a boundary node from
+the centre of mass, U_max and U'_max bounds of the elastic displacement and
+velocity of a boundary node from the modal amplitudes
+``a_k = sqrt(q_k^2 + (q'_k / omega_k)^2)``), the smallest gap g(t) over the
+boundary nodes can fall by at most ``V dt`` in a step dt, so stepping by
+``dt = g(t) / V`` never passes a zero of g. The gap is the exact one of the
+decoupled floating frame: ``x_i(t) = c(t) + R(t) (X_i - X_c + u_e,i(t))``. A
+touch is a gap below ``RETURN_GAP_RTOL`` times the body's size; it is then
+located by bisection to the same tolerance.
+
+The search starts once the smallest gap exceeds ``RETURN_GAP_RTOL * size``
+after t_start (the lift-off; the contact solver resolves the re-contacts of
+the contact itself, within its own horizon, before the floating frame starts).
+
+>>> import numpy as np
+>>> from modalsuper.fem.model import FEModel, Material
+>>> from modalsuper.geometry.structured import box_mesh
+>>> from modalsuper.modal.basis import ModalBasis
+>>> from modalsuper.contact import RigidWall
+>>> from modalsuper.floating import floating_response
+>>> model = FEModel.from_body(box_mesh(0.2, 1.0, 0.2, n=(1, 4, 1), order=2),
+...                           Material(E=1e7, nu=0.3, rho=1000.0))
+>>> basis = ModalBasis.compute(model, n_modes=4)
+>>> # 0.1 m from the wall (normal +x), receding at 0.05 m/s, spinning at 1 rad/s about z:
+>>> # the long side swings round and reaches the wall at 0.2 + 0.05 t = 0.1 cos t + 0.5 sin t
+>>> v0 = model.rigid_modes() @ [0.05, 0.0, 0.0, 0.0, 0.0, 1.0]
+>>> fr = floating_response(basis, model, v0=v0)
+>>> back = wall_return(fr, RigidWall(0.1, gap=0.1), t_end=10.0)
+>>> round(back.time, 6)
+0.230349
+>>> bool(abs(back.min_gap) <= 2 * back.tolerance)  # touching, to the tolerance
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..contact.wall import RigidWall
+from ..errors import InputError, InputTypeError
+from ..geometry.validate import boundary_nodes
+from ..tolerances import RETURN_GAP_RTOL, RETURN_MAX_STEPS
+from ..validation import real_number
+from .response import FloatingResponse
+
+__all__ = ["WallReturn", "wall_return"]
+
+
+@dataclass(frozen=True)
+class WallReturn:
+    """The outcome of `wall_return`.
+
+    Attributes
+    ----------
+    time : float or None
+        First time after the lift-off at which a boundary node reaches the wall
+        plane, s; None when none does before `t_end`.
+    node : int or None
+        That node (index into the body's points).
+    t_lift_off : float
+        Time from which the search ran (the smallest gap first above the touch
+        tolerance after t_start), s.
+    t_end : float
+        End of the search, s.
+    min_gap : float
+        Smallest gap over the search, m (0 to the tolerance at a return).
+    tolerance : float
+        The touch tolerance, m (`tolerances.RETURN_GAP_RTOL` times the body's size).
+    n_evaluations : int
+        Gap evaluations the search took.
+    """
+
+    time: Optional[float]
+    node: Optional[int]
+    t_lift_off: float
+    t_end: float
+    min_gap: float
+    tolerance: float
+    n_evaluations: int
+
+    @property
+    def note(self) -> str:
+        """One line for reports: when the body comes back, or that it does not."""
+        if self.time is None:
+            return (f"no boundary node returns to the wall between t = {self.t_lift_off:.6g} s "
+                    f"and t = {self.t_end:.6g} s (smallest gap {self.min_gap:.3g} m)")
+        return (f"node {self.node} returns to the wall at t = {self.time:.6g} s (the floating "
+                f"frame's rotation brings it back); the record ends there")
+
+    def to_dict(self) -> dict:
+        """Plain-Python fields and the note, for JSON and HDF5 attributes."""
+        return dict(time=self.time, node=self.node, t_lift_off=self.t_lift_off, t_end=self.t_end,
+                    min_gap=self.min_gap, tolerance=self.tolerance,
+                    n_evaluations=self.n_evaluations, note=self.note)
+
+
+class _Gaps:
+    """Gaps and their rates of the boundary nodes at a time, and bounds of their derivatives."""
+
+    def __init__(self, fr, wall, nodes, d):
+        body = fr._model.body  # the same package: the model and basis it was built on
+        self.fr, self.n, self.d = fr, np.asarray(wall.normal), d
+        self.r = body.points[nodes] - fr.reference_com
+        phi = np.asarray(fr._basis.phi)
+        self.Phi = np.stack([phi[3 * nodes + c] for c in range(3)], axis=1)  # (n_b, 3, N)
+        w = self.w = fr.omega
+        amp = np.sqrt(fr.q_start**2 + np.divide(fr.qd_start, w, out=np.zeros_like(w),
+                                                where=w > 0) ** 2)
+        node_norm = np.linalg.norm(self.Phi, axis=1)  # (n_b, N)
+        U, Ud, Udd = node_norm @ amp, node_norm @ (w * amp), node_norm @ (w * w * amp)
+        rot = fr.rotation
+        L = float(np.linalg.norm(rot.angular_momentum))
+        i_min = float(rot.principal_moments.min())
+        om = min(L / i_min, np.sqrt(2.0 * rot.energy / i_min)) if L > 0 else 0.0
+        rho = float(np.max(np.linalg.norm(self.r, axis=1) + U))
+        #: |d g_i / dt| <= V and |d^2 g_i / dt^2| <= A for every node and time
+        self.V = float(np.linalg.norm(fr.com_velocity)) + om * rho + float(Ud.max())
+        self.A = (om * L / i_min) * rho + om * om * rho + 2.0 * om * float(Ud.max()) \
+            + float(Udd.max())
+        self.count = 0
+
+    def __call__(self, t):
+        """(g, g') of every boundary node at time t, m and m/s."""
+        fr, w = self.fr, self.w
+        tau = t - fr.t_start
+        c, s = np.cos(w * tau), np.sin(w * tau)
+        q = fr.q_start * c + np.divide(fr.qd_start * s, w, out=fr.qd_start * tau, where=w > 0)
+        qd = fr.qd_start * c - fr.q_start * w * s
+        R, Om = fr.rotation.at([tau])
+        Ry = (self.r + self.Phi @ q) @ R[0].T
+        g = (Ry + fr.com([t])[0]) @ self.n - self.d
+        gd = (np.cross(Om[0], Ry) + (self.Phi @ qd) @ R[0].T + fr.com_velocity) @ self.n
+        self.count += 1
+        return g, gd
+
+    def lowest(self, t):
+        g, _ = self(t)
+        i = int(np.argmin(g))
+        return float(g[i]), i
+
+
+def _safe_step(g, gd, level, A):
+    """Largest dt over which no gap can fall to `level`: g + g' dt - A dt^2 / 2 > level."""
+    h = np.maximum(g - level, 0.0)
+    if A > 0:
+        return float(np.min((gd + np.sqrt(gd * gd + 2.0 * A * h)) / A))
+    closing = gd < 0
+    return float(np.min(h[closing] / -gd[closing])) if np.any(closing) else np.inf
+
+
+def _first_below(gaps, a, b, level, dt, i_b):
+    """Bisect [a, b] (smallest gap above `level` at a, at or below at b) to width `dt`."""
+    while b - a > dt:
+        m = 0.5 * (a + b)
+        gm, im = gaps.lowest(m)
+        if gm <= level:
+            b, i_b = m, im
+        else:
+            a = m
+    return float(b), i_b
+
+
+def wall_return(fr, wall, *, t_end, boundary=None) -> WallReturn:
+    """The first time after lift-off at which the floating body reaches the wall again.
+
+    Parameters
+    ----------
+    fr : FloatingResponse
+        The motion after the contact (e.g. ``floating_response(basis, model,
+        contact.load, v0=contact.v0)``).
+    wall : RigidWall
+        The wall of the contact (its plane is placed as in `solve_contact`).
+    t_end : float
+        End of the search (the record's end), s, > ``fr.t_start``.
+    boundary : array_like of int, optional
+        The boundary nodes (default: found from the body's cells).
+
+    Returns
+    -------
+    WallReturn
+
+    Raises
+    ------
+    TypeError
+        `fr` not a FloatingResponse or `wall` not a RigidWall.
+    ValueError
+        `t_end` not finite or not after t_start; the search needs more than
+        `tolerances.RETURN_MAX_STEPS` gap evaluations.
+    """
+    if not isinstance(fr, FloatingResponse):
+        raise InputTypeError(f"fr must be a FloatingResponse, got {type(fr).__name__}")
+    if not isinstance(wall, RigidWall):
+        raise InputTypeError(f"wall must be a RigidWall, got {type(wall).__name__}")
+    t_end = real_number("t_end", t_end, unit="s")
+    if not t_end > fr.t_start:
+        raise InputError(f"t_end must be after the start of the floating frame "
+                         f"(t_start = {fr.t_start!r} s), got {t_end!r} s")
+    body = fr._model.body
+    nb = boundary_nodes(body.cells) if boundary is None else np.asarray(boundary, dtype=np.int64)
+    d = wall.plane_offset(body, nb)
+    gaps = _Gaps(fr, wall, nb, d)
+    size = float(np.ptp(body.points, axis=0).max())
+    tol = RETURN_GAP_RTOL * size
+    V, A = max(gaps.V, 1e-300), gaps.A
+    t_prev = fr.t_start
+
+    # Before the lift-off (every gap above tol) only a penetration beyond -tol is a return;
+    # after it a gap at tol is. Each step is safe by the second-order bound |g''| <= A.
+    t, t_lift, g_min = fr.t_start, None, np.inf
+    while gaps.count <= RETURN_MAX_STEPS:
+        g, gd = gaps(t)
+        level = tol if t_lift is not None else -tol
+        i = int(np.argmin(g))
+        g_min = min(g_min, float(g[i])) if t_lift is not None else g_min
+        if g[i] <= level:
+            b, i_b = ((t, i) if t == t_prev else
+                      _first_below(gaps, t_prev, t, level, tol / V, i))
+            return WallReturn(b, int(nb[i_b]), fr.t_start if t_lift is None else t_lift, t_end,
+                              float(g[i]) if t_lift is None else g_min, tol, gaps.count)
+        if t_lift is None and g[i] > tol:
+            t_lift, g_min = t, float(g[i])
+            continue
+        if t >= t_end:
+            return WallReturn(None, None, t_end if t_lift is None else t_lift, t_end,
+                              float(g[i]) if t_lift is None else g_min, tol, gaps.count)
+        step = max(_safe_step(g, gd, level, A), tol / V)
+        t_prev, t = t, min(t + step, t_end)
+    raise InputError(f"wall_return needed more than {RETURN_MAX_STEPS} gap evaluations up to "
+                     f"t = {t:.6g} s of t_end = {t_end:.6g} s (smallest gap {g_min:.3g} m, "
+                     f"speed bound {V:.3g} m/s): shorten t_end")
