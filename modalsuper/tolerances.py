@@ -347,3 +347,18 @@ COUPLED_RTOL_MAX = 1e-3
 #: folder is opened and the file is older than this many seconds (one day): a live
 #: writer's temporary file is always much younger.
 CACHE_TMP_MAX_AGE_S = 86_400.0
+
+# -- motion (modalsuper.workflows.animate) ---------------------------------------------------
+
+#: `lowest_excited_mode`: an elastic mode counts as excited when its energy after the load
+#: is at least this fraction of the largest modal energy (its period sets the frames).
+MOTION_EXCITED_RTOL = 1e-2
+
+# -- arithmetic bounds (modalsuper.conservation.rounding) -----------------------------------
+
+#: Safety factor of the probabilistic rounding bound ``sqrt(k) eps`` of a sum of k terms
+#: (Higham & Mary 2019) in the a-posteriori bounds of `balance`; the worst-case bound is
+#: ``k eps``. Measured on the false alarms of issue 16 (t = 1e6 and 1e8 s, a 1e-4 m plate,
+#: a sliver cell), the nodal errors were 5 to 200 times below the bound with this factor
+#: (tests/test_balance_tolerance.py).
+ROUNDING_SAFETY = 4.0
