@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,6 +38,9 @@ def add_parser(sub):
                    help="free motions of the insert among x y z rx ry rz (default: x)")
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write a JSON summary")
     p.add_argument("--vtu", type=Path, default=None, metavar="OUT", help="write the mode shapes (VTU)")
+    p.add_argument("--merge-nodes", action="store_true",
+                   help="merge coincident nodes of a mesh file (an unmerged export) instead of "
+                        "refusing the mesh; the count is reported")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
     add_progress_options(p)
     p.set_defaults(func=run)
@@ -59,8 +64,49 @@ def _body(args):
     path = Path(args.target)
     if not path.exists():
         raise InputFileError(f"TARGET {args.target!r} is neither a mesh file nor one of {SHAPES}")
-    body = io.load_mesh(path)
+    body = io.load_mesh(path, merge=args.merge_nodes)
     return body if box is None else _box_region(body, box)
+
+
+def check_output_file(flag: str, path: Path, suffix: str | None = None) -> None:
+    """Refuse an output file that cannot be written, before any heavy work.
+
+    Parameters
+    ----------
+    flag : str
+        The option that named the file (``"--json"``), for the message.
+    path : Path
+        The file to be written. Folders missing on the way are created at
+        write time; the nearest existing one must be a writable folder.
+    suffix : str, optional
+        The suffix the file must have (``".vtu"``).
+
+    Raises
+    ------
+    InputError
+        `path` is a folder, has the wrong suffix, lies under a file, or its
+        folder (or the existing file) is not writable.
+    """
+    name = str(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise InputError(f"{flag} {name!r} must end in {suffix}")
+    if path.is_dir():
+        raise InputError(f"{flag} {name!r} is a folder; give a file name "
+                         f"(e.g. {str(path / ('modes' + (suffix or '.json')))!r})")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise InputError(f"{flag} {name!r} cannot be written: {str(folder)!r} is a file, "
+                         "not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write-test-"):
+            pass
+    except OSError as exc:
+        raise InputError(f"{flag} {name!r} cannot be written: the folder {str(folder)!r} is "
+                         f"not writable ({exc.strerror or type(exc).__name__})") from None
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"{flag} {name!r} cannot be written: the file is read-only")
 
 
 def _box_region(body, box):
@@ -91,6 +137,13 @@ def run(args) -> int:
     from ..fem.model import FEModel, Material
 
     say = progress_printer(args)
+    # every check that needs no mesh first: the outputs, then the material
+    if args.json is not None:
+        check_output_file("--json", args.json)
+    if args.vtu is not None:
+        check_output_file("--vtu", args.vtu, ".vtu")
+    if args.json is not None and args.vtu is not None and args.json.resolve() == args.vtu.resolve():
+        raise InputError(f"--json and --vtu name the same file {str(args.json)!r}")
     timings = {}
     t0 = time.perf_counter()
     material = Material(args.E, args.nu, args.rho)
@@ -135,5 +188,7 @@ def run(args) -> int:
             "timings_s": {**timings, **{"solve_" + k: v for k, v in basis.info["timings_s"].items()}},
         }
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(summary, indent=1))
+        tmp = args.json.with_name(f".{args.json.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(summary, indent=1))
+        os.replace(tmp, args.json)                    # never a half-written summary
     return 0

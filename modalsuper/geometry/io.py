@@ -138,6 +138,9 @@ def _read(path: Path, fmt: str):
         why = " ".join(said.getvalue().split())
         if fmt == "abaqus" and isinstance(exc, KeyError) and exc.args:
             why = f"an element references node {exc.args[0]}, which no *NODE line defines"
+        elif fmt == "gmsh" and isinstance(exc, IndexError) and "out of bounds" in str(exc):
+            why = ("an element references a node tag above the largest one in $Nodes "
+                   f"(IndexError: {exc})")
         elif not isinstance(exc, SystemExit) and str(exc).strip():
             why = (why + "; " if why else "") + f"{type(exc).__name__}: {' '.join(str(exc).split())}"
         raise _unreadable(path, f"meshio's {fmt} reader failed"

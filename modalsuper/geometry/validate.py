@@ -318,12 +318,14 @@ def _coincident_message(body: Body, rep: np.ndarray, tol: float) -> str:
     dup = np.flatnonzero(rep != np.arange(body.n_points))
     used = np.zeros(body.n_points, dtype=bool)
     used[body.cells.ravel()] = True
-    n_orphan = int((~used[dup]).sum())
+    grouped = np.zeros(body.n_points, dtype=bool)
+    grouped[dup] = grouped[rep[dup]] = True
+    n_orphan = int((grouped & ~used).sum())
     where = ", ".join(_xyz(body.points[i]) for i in dup[:3]) + (", ..." if dup.size > 3 else "")
     return (
         f"{dup.size} node(s) coincide with another node (distance <= {tol:.3g} m, "
         f"{COINCIDENT_NODE_RTOL:g} x the median edge length), first at {where}"
-        + (f"; {n_orphan} of them belong to no cell" if n_orphan else "")
+        + (f"; {n_orphan} of the coincident nodes belong to no cell" if n_orphan else "")
         + ": an unmerged export (the mesh is cracked there); load_mesh(path, merge=True), "
         "modalsuper modes --merge-nodes or merge_coincident_nodes(body) merges them"
     )
