@@ -16,10 +16,11 @@ the inertial frame (velocity). Oracles and tolerances:
    nothing else. Predicted to 1e-12 relative. The FFT of the closed-form record
    shows these lines, `identify` labels them (precision = recall = 1, each peak
    within a bin of its line).
-3. General tumbling (regime "minor", f_body = 0.032 Hz, f_prec = 0.105 Hz): the
+3. General tumbling (regime "minor", f_body = 0.183 Hz, f_prec = 0.121 Hz): the
    predicted amplitudes against the DTFT of a 256 s closed-form record at the
    predicted frequencies with a Blackman-Harris window (side lobes -92 dB):
-   within 1e-4 of the sensor's largest line (measured 7e-6); `identify` against
+   within 1e-4 of the sensor's largest line for every line without another line
+   within 8 bins, which holds every line above 1e-4 of the largest; `identify` against
    the FFT (Hann): every peak labelled and within one bin (fs / n) of its line,
    precision = recall = 1, peak amplitudes within the Hann scalloping and
    refinement bounds.
@@ -231,9 +232,9 @@ def test_steady_spin_fft_shows_and_labels_the_sidebands(box, steady):
 # -- 3. general tumbling: the series against the DTFT of the closed-form record -----------------
 @pytest.fixture(scope="module")
 def tumbling(box):
-    fr = _response(box, [0.1, 0.0, 0.0, 0.4, 0.2, 0.6])
+    fr = _response(box, [0.1, 0.0, 0.0, 1.5, 0.3, 0.6])
     assert fr.rotation.regime == "minor"
-    n = 2**14  # 256 s: bins of 3.9 mHz, f_body = 32 mHz
+    n = 2**14  # 256 s: bins of 3.9 mHz, f_body = 183 mHz
     t = np.arange(n) / FS
     return dict(fr=fr, n=n, t=t, signals=fr.at(box["sset"], t),
                 line=S.rotating_line_spectrum(fr, box["basis"], box["sset"]))
@@ -252,7 +253,9 @@ def test_tumbling_lines_against_the_windowed_dtft(box, tumbling):
     strong = line.freq[size > 1e-6 * size.max()]
     alone = np.array([j for j, f in enumerate(line.freq)
                       if np.sum(np.abs(strong - f) <= 8 * FS / t.size) <= 1])
-    assert alone.size >= 40 and {line.kind[j] for j in alone} >= {"rotation", "sideband"}
+    # every line above 1e-4 of the largest is among them (the nearest two are 15 bins apart)
+    assert set(np.flatnonzero(size > 1e-4 * size.max())) <= set(alone.tolist())
+    assert {line.kind[j] for j in alone} == {"rotation", "sideband", "mode"}
     E = np.exp(-2j * np.pi * np.outer(t, line.freq[alone]))
     dtft = 2 * np.abs(np.einsum("pct,tf->pcf", x * w, E)).reshape(-1, alone.size) / w.sum()
     err = np.abs(dtft - line.amplitude[:, alone])
@@ -281,7 +284,7 @@ def test_tumbling_fft_peaks_are_labelled_within_a_bin(box, tumbling):
             # neighbours (>= 5 bins away: Hann side lobes below 1e-2 of them)
             assert want * (1 - loss) - 1e-2 * ps[i].max() <= a <= want * 1.04 + 1e-2 * ps[i].max()
         assert sum(r.shares["energy"].values()) == pytest.approx(1.0, rel=1e-12)
-        assert r.shares["energy"]["rotation"] + r.shares["energy"]["sideband"] > 0.99
+        assert r.shares["energy"]["unexplained"] == 0.0 and r.shares["energy"]["sideband"] > 0.1
 
 
 # -- 4. no rotation: unchanged ---------------------------------------------------------------
