@@ -31,6 +31,7 @@ from ..loads import ForceHistories, Load
 from ..modal.basis import mode_positions
 from ..response.modal import modal_response
 from .quantities import modal_coordinates, momentum_coefficients, rigid_motions, total_energy
+from .rounding import EPS, nodal_rounding, rounding_unit
 from .work import Work, applied_impulse, applied_moment, applied_work, check_load
 from ..errors import InputError
 
@@ -105,10 +106,25 @@ class Balance:
         Largest difference of the modal and nodal routes (energy, momenta and
         work at the common times, each divided by its scale).
     ok_energy, ok_momentum, ok_angular_momentum, ok_work, ok_routes : bool
-        ``energy_drift <= BALANCE_ENERGY_RTOL``, ``momentum_error <=
-        BALANCE_MOMENTUM_RTOL``, ``angular_momentum_error <=
-        BALANCE_MOMENTUM_RTOL``, ``work_error <= BALANCE_WORK_RTOL``,
-        ``route_error <= BALANCE_ROUTE_RTOL``.
+        Each route's error at each checked time against its tolerance: the
+        base constant (``BALANCE_ENERGY_RTOL``, ``BALANCE_MOMENTUM_RTOL``,
+        ``BALANCE_WORK_RTOL``, ``BALANCE_ROUTE_RTOL``) plus what float64 can
+        deliver there (`modalsuper.conservation.rounding`): for the modal route
+        a few ulps of a sum over the modes, for the nodal route the rounding
+        bound measured on its fields at that time (it grows with the rigid
+        drift at long times and with ``|K|`` on thin or sliver cells). A
+        response wrong by 1e-6 fails through the modal route at any time.
+    tolerances : dict
+        The tolerances used (the largest over the checked times): ``energy``,
+        ``momentum``, ``angular_momentum``, ``work``, ``routes``, and per route
+        ``energy_modal``, ``energy_nodal``, ``work_modal``, ``work_nodal``.
+    bound_parts : dict
+        Their parts, relative to the scales: ``base``, ``modal`` (sum
+        rounding, with ``n_terms`` modes), ``nodal_energy`` and its parts
+        ``nodal_stiffness``, ``nodal_mass``, ``nodal_fields``,
+        ``nodal_momentum``, ``phase`` (``eps omega_max t_max``, the phase
+        uncertainty of a float time; reported, enters no tolerance), and the
+        per-route drifts ``drift_modal``, ``drift_nodal``.
     """
 
     t_start: float
@@ -140,6 +156,8 @@ class Balance:
     ok_angular_momentum: bool
     ok_work: bool
     ok_routes: bool
+    tolerances: dict = None
+    bound_parts: dict = None
 
     @property
     def ok(self) -> bool:
@@ -148,16 +166,25 @@ class Balance:
                 and self.ok_work and self.ok_routes)
 
     def summary(self) -> str:
-        """One line per check: value, tolerance, pass or FAIL."""
-        rows = [("energy drift", self.energy_drift, tol.BALANCE_ENERGY_RTOL, self.ok_energy),
-                ("momentum - impulse", self.momentum_error, tol.BALANCE_MOMENTUM_RTOL,
-                 self.ok_momentum),
+        """One line per check: value, the tolerance it was held to, pass or FAIL; then the
+        parts of the tolerance (the base constant and the arithmetic bounds)."""
+        tl = self.tolerances
+        rows = [("energy drift", self.energy_drift, tl["energy"], self.ok_energy),
+                ("momentum - impulse", self.momentum_error, tl["momentum"], self.ok_momentum),
                 ("angular momentum - moment", self.angular_momentum_error,
-                 tol.BALANCE_MOMENTUM_RTOL, self.ok_angular_momentum),
-                ("work - energy change", self.work_error, tol.BALANCE_WORK_RTOL, self.ok_work),
-                ("modal vs nodal", self.route_error, tol.BALANCE_ROUTE_RTOL, self.ok_routes)]
-        out = [f"{name:27s} {val:.3e} (tol {lim:.0e}) {'ok' if good else 'FAIL'}"
+                 tl["angular_momentum"], self.ok_angular_momentum),
+                ("work - energy change", self.work_error, tl["work"], self.ok_work),
+                ("modal vs nodal", self.route_error, tl["routes"], self.ok_routes)]
+        out = [f"{name:27s} {val:.3e} (tol {lim:.1e}) {'ok' if good else 'FAIL'}"
                for name, val, lim, good in rows]
+        bp = self.bound_parts
+        out.append(
+            f"tolerance = base {bp['base']:.0e} + arithmetic bound: modal route "
+            f"{bp['modal']:.1e} ({bp['n_terms']} modes), nodal route up to "
+            f"{bp['nodal_energy']:.1e} (|K| {bp['nodal_stiffness']:.1e}, |M| "
+            f"{bp['nodal_mass']:.1e}, fields {bp['nodal_fields']:.1e}), nodal momenta "
+            f"{bp['nodal_momentum']:.1e}; phase uncertainty eps omega_max t "
+            f"{bp['phase']:.1e} (no energy depends on it)")
         if self.held:
             worst = np.abs(self.reaction).max(axis=1)
             out.append("reaction impulse (held " + ", ".join(self.held) + "): max |.| " + ", ".join(
@@ -351,20 +378,84 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
     residual, reaction = split(momentum - momentum_before[:, None] - applied[:, None])
     change_n = momentum_nodal[:, 1:] - momentum_nodal[:, [0]] - applied[:, None]
     residual_n, _ = split(change_n)
-    res_all = np.column_stack([residual, residual_n])
-    momentum_error = float(np.linalg.norm(res_all[:3], axis=0).max()) / s_p
-    angular_error = float(np.linalg.norm(res_all[3:], axis=0).max()) / s_l
 
-    drift = max(float(np.abs(energy - energy[0]).max()),
-                float(np.abs(energy_nodal[1:] - energy_nodal[1]).max())) / e_scale
-    work_error = max(abs(energy_before + work.modal - energy[0]),
-                     abs(energy_nodal[0] + work.nodal - energy_nodal[1])) / e_scale
+    # tolerances: the base constants plus what the arithmetic can deliver
+    # (modalsuper.conservation.rounding): the modal route to a few ulps of sums over the
+    # modes, the nodal route to the rounding measured on its own fields
+    n_terms = int(Q.shape[0])
+    g_modal = rounding_unit(n_terms)
+    rb = nodal_rounding(model, basis.phi0, basis.phi[:, pos] if pos.size else
+                        basis.phi[:, :0], Cq, Cv)
+    bE = rb["energy"] / e_scale                               # (n_n,), relative
+    bP = rb["momentum"] / scales[:, None]                     # (6, n_n), relative
+    bP_change = bP[:, 1:] + bP[:, [0]]
+
+    def lin(x):
+        return np.linalg.norm(x[:3], axis=0)
+
+    def ang(x):
+        return np.linalg.norm(x[3:], axis=0)
+
+    tl_mom_modal = tol.BALANCE_MOMENTUM_RTOL + g_modal
+    err_p_modal = lin(residual) / s_p
+    err_p_nodal = lin(residual_n) / s_p
+    err_l_modal = ang(residual) / s_l
+    err_l_nodal = ang(residual_n) / s_l
+    bPl = np.sqrt(3) * np.column_stack([bP_change[:3].max(axis=0), bP_change[3:].max(axis=0)])
+    tl_p_nodal = tol.BALANCE_MOMENTUM_RTOL + g_modal + bPl[:, 0]
+    tl_l_nodal = tol.BALANCE_MOMENTUM_RTOL + g_modal + bPl[:, 1]
+    ok_momentum = bool(np.all(err_p_modal <= tl_mom_modal) and np.all(err_p_nodal <= tl_p_nodal))
+    ok_angular = bool(np.all(err_l_modal <= tl_mom_modal) and np.all(err_l_nodal <= tl_l_nodal))
+    momentum_error = float(max(err_p_modal.max(), err_p_nodal.max()))
+    angular_error = float(max(err_l_modal.max(), err_l_nodal.max()))
+
+    drift_m = np.abs(energy - energy[0]) / e_scale
+    drift_n = np.abs(energy_nodal[1:] - energy_nodal[1]) / e_scale
+    tl_e_modal = tol.BALANCE_ENERGY_RTOL + 2 * g_modal
+    tl_e_nodal = tol.BALANCE_ENERGY_RTOL + 2 * g_modal + bE[1:] + bE[1]
+    ok_energy = bool(np.all(drift_m <= tl_e_modal) and np.all(drift_n <= tl_e_nodal))
+    drift = float(max(drift_m.max(), drift_n.max()))
+
+    work_m = abs(energy_before + work.modal - energy[0]) / e_scale
+    work_n = abs(energy_nodal[0] + work.nodal - energy_nodal[1]) / e_scale
+    tl_w_modal = tol.BALANCE_WORK_RTOL + 2 * g_modal
+    tl_w_nodal = tol.BALANCE_WORK_RTOL + 2 * g_modal + bE[0] + bE[1]
+    ok_work = bool(work_m <= tl_w_modal and work_n <= tl_w_nodal)
+    work_error = float(max(work_m, work_n))
+
     common = np.concatenate([[0], sub])
     E_modal_common = np.concatenate([[energy_before], energy[common]])
     P_modal_common = np.column_stack([momentum_before, momentum[:, common]])
-    route = max(float(np.abs(E_modal_common - energy_nodal).max()) / e_scale,
-                float(np.abs((P_modal_common - momentum_nodal) / scales[:, None]).max()),
-                abs(work.modal - work.nodal) / e_scale)
+    route_E = np.abs(E_modal_common - energy_nodal) / e_scale
+    route_P = np.abs((P_modal_common - momentum_nodal) / scales[:, None])
+    route_W = abs(work.modal - work.nodal) / e_scale
+    tl_r_E = tol.BALANCE_ROUTE_RTOL + g_modal + bE
+    tl_r_P = tol.BALANCE_ROUTE_RTOL + g_modal + bP
+    tl_r_W = tol.BALANCE_ROUTE_RTOL + 2 * g_modal
+    ok_routes = bool(np.all(route_E <= tl_r_E) and np.all(route_P <= tl_r_P)
+                     and route_W <= tl_r_W)
+    route = float(max(route_E.max(), route_P.max(), route_W))
+
+    tolerances = {
+        "energy": float(max(tl_e_modal, tl_e_nodal.max())),
+        "momentum": float(tl_p_nodal.max()),
+        "angular_momentum": float(tl_l_nodal.max()),
+        "work": float(max(tl_w_modal, tl_w_nodal)),
+        "routes": float(max(tl_r_E.max(), tl_r_P.max(), tl_r_W)),
+        "energy_modal": float(tl_e_modal), "energy_nodal": float(tl_e_nodal.max()),
+        "work_modal": float(tl_w_modal), "work_nodal": float(tl_w_nodal),
+    }
+    omega_max = float(np.abs(response.omega_all).max(initial=0.0))
+    bound_parts = {
+        "base": tol.BALANCE_ENERGY_RTOL, "n_terms": n_terms, "modal": float(2 * g_modal),
+        "nodal_energy": float(bE.max()),
+        "nodal_stiffness": float((rb["stiffness"] / e_scale).max()),
+        "nodal_mass": float((rb["mass"] / e_scale).max()),
+        "nodal_fields": float((rb["fields"] / e_scale).max()),
+        "nodal_momentum": float(bP.max()),
+        "phase": EPS * omega_max * float(np.abs(t).max()),
+        "drift_modal": float(drift_m.max()), "drift_nodal": float(drift_n.max()),
+    }
 
     for a in (t, energy, momentum, momentum_before, applied, residual, reaction, t_nodal,
               energy_nodal, momentum_nodal):
@@ -377,11 +468,8 @@ def balance(model, basis, load, response, *, n_nodal=5, max_error=None,
         momentum_scale=s_p, angular_scale=s_l, energy_drift=drift,
         momentum_error=momentum_error, angular_momentum_error=angular_error,
         work_error=work_error, route_error=route,
-        ok_energy=bool(drift <= tol.BALANCE_ENERGY_RTOL),
-        ok_momentum=bool(momentum_error <= tol.BALANCE_MOMENTUM_RTOL),
-        ok_angular_momentum=bool(angular_error <= tol.BALANCE_MOMENTUM_RTOL),
-        ok_work=bool(work_error <= tol.BALANCE_WORK_RTOL),
-        ok_routes=bool(route <= tol.BALANCE_ROUTE_RTOL),
+        ok_energy=ok_energy, ok_momentum=ok_momentum, ok_angular_momentum=ok_angular,
+        ok_work=ok_work, ok_routes=ok_routes, tolerances=tolerances, bound_parts=bound_parts,
     )
     log.info("conservation balance:\n%s", out.summary())
     return out
