@@ -196,6 +196,16 @@ def demo_markdown(summary, tables=None) -> str:
         figs = [f for f in summary.get("figures", []) if f.startswith(v + "_")]
         if figs:
             L += ["### Figures", ""] + [f"![{f}](figures/{f})" for f in figs] + [""]
+        mo = summary.get("motion", {}).get(v) or {}
+        if mo.get("pvd"):  # the motion (modalsuper.workflows.animate.write_motion)
+            L += ["### Motion", "", f"The body from the closed form at {mo['n_frames']} frame "
+                  f"times, {mo['t_first']:.3g} s to {mo['t_last']:.3g} s (approach, contact, "
+                  f"three periods of mode {mo['mode']['number']}, {mo['mode']['freq_hz']:.4g} "
+                  f"Hz): elastic deformation x {mo['scale']:g}, rigid motion true to scale, "
+                  f"colour: speed. ParaView: `{mo['pvd']}` (Warp By Vector on `displacement`, "
+                  "scale 1).", ""]
+            L += [f"![{Path(x).name}]({x})" for x in (mo.get("strip"), mo.get("video")) if x]
+            L += [""]
         L += [f"### Frequency table ({v}; first 100 elastic modes and the rigid ones)", ""]
         if tables is not None and v in tables:
             L += _freq_table(s, tables[v])
@@ -270,6 +280,9 @@ def markdown_to_html(md, title="modalsuper report") -> str:
                 i += 1
             out.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in items) + "</ul>")
             continue
+        elif (m := re.match(r"!\[([^\]]*)\]\(([^)]+)\.mp4\)", line)):   # a video
+            out.append(f'<p><video controls src="{html.escape(m.group(2))}.mp4" '
+                       f'title="{html.escape(m.group(1))}" style="max-width:100%"></video></p>')
         elif (m := re.match(r"!\[([^\]]*)\]\(([^)]+)\)", line)):
             out.append(f'<p><img alt="{html.escape(m.group(1))}" src="{html.escape(m.group(2))}"'
                        ' style="max-width:100%"></p>')

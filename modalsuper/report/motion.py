@@ -490,9 +490,10 @@ def write_series(frames: MotionFrames, pvd_path, *, folder=None) -> Path:
     Notes
     -----
     Point fields ``displacement`` (m, rigid motion included: Warp By Vector
-    with scale 1 shows the body where it is) and ``velocity`` (m/s), float64;
-    ``speed`` (m/s) for colouring. No compression: 15-20 ms a frame for the
-    demo horse against about 170 ms with zlib.
+    with scale 1 shows the body where it is) and ``velocity`` (m/s; colour by
+    its magnitude for the speed), float32 (ParaView's display precision; the
+    points stay float64), so a frame of the demo horse is about 1 MB. No
+    compression: 15-20 ms a frame against about 170 ms with zlib.
     """
     import meshio
 
@@ -508,11 +509,10 @@ def write_series(frames: MotionFrames, pvd_path, *, folder=None) -> Path:
     ctype = "tetra" if body.order == 1 else "tetra10"
     entries = []
     for i, t in enumerate(frames.t):
-        u = np.ascontiguousarray(frames.displacement[:, :, i])
-        v = np.ascontiguousarray(frames.velocity[:, :, i])
+        u = np.ascontiguousarray(frames.displacement[:, :, i], dtype=np.float32)
+        v = np.ascontiguousarray(frames.velocity[:, :, i], dtype=np.float32)
         mesh = meshio.Mesh(np.asarray(body.points), [(ctype, cells)],
-                           point_data={"displacement": u, "velocity": v,
-                                       "speed": np.linalg.norm(v, axis=1)})
+                           point_data={"displacement": u, "velocity": v})
         name = folder / f"frame_{i:04d}.vtu"
         meshio.write(name, mesh, file_format="vtu", compression=None)
         rel = Path(_relative(name, pvd.parent)).as_posix()

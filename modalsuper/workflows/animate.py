@@ -326,7 +326,7 @@ def motion_frames(motion, t, body, *, wall=None, title="", notes=()) -> MotionFr
 
 def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40, fps=10.0,
                  scale=None, approach=None, n_periods=3.0, wall=None, title="", notes=(),
-                 strip_dir=None) -> dict:
+                 strip_dir=None, pictures=True) -> dict:
     """Strip (PNG), video (MP4 or GIF) and ParaView series of a motion.
 
     Parameters
@@ -353,11 +353,14 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
     notes : sequence of str, optional
     strip_dir : path-like, optional
         Folder of ``<name>_motion.png`` (default `out_dir`).
+    pictures : bool, optional
+        False: the ParaView series only (no matplotlib, no encoder needed).
 
     Returns
     -------
     dict
-        ``strip``, ``video``, ``pvd`` (paths relative to `out_dir`), ``scale``,
+        ``strip``, ``video`` (None without `pictures`), ``pvd`` (paths relative
+        to `out_dir`), ``scale``,
         ``n_frames``, ``fps``, ``t_first``, ``t_last`` (s), ``timings_s``
         (``fields``, ``strip``, ``video``, ``series``).
     """
@@ -370,21 +373,23 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
     t = frame_times(n_frames, t_contact, period, n_periods=n_periods, approach=approach)
     video_frames = motion_frames(motion, t, body, wall=wall, title=title, notes=notes)
     snaps = motion_frames(motion, strip_times(t_contact, period, approach=approach), body,
-                          wall=wall, title=title, notes=notes)
+                          wall=wall, title=title, notes=notes) if pictures else None
     scale = nice_scale(video_frames) if scale is None else scale
     tm["fields"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    strip = write_strip(snaps, strip_dir / f"{name}_motion.png", scale=scale)
-    tm["strip"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    video = write_video(video_frames, out / f"{name}_motion.mp4", fps=fps, scale=scale)
-    tm["video"] = time.perf_counter() - t0
+    strip = video = None
+    if pictures:
+        t0 = time.perf_counter()
+        strip = write_strip(snaps, strip_dir / f"{name}_motion.png", scale=scale)
+        tm["strip"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        video = write_video(video_frames, out / f"{name}_motion.mp4", fps=fps, scale=scale)
+        tm["video"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     pvd = write_series(video_frames, out / f"{name}_motion.pvd")
     tm["series"] = time.perf_counter() - t0
 
     def rel(p):
-        return Path(p).resolve().relative_to(out.resolve()).as_posix()
+        return None if p is None else Path(p).resolve().relative_to(out.resolve()).as_posix()
 
     return dict(strip=rel(strip), video=rel(video), pvd=rel(pvd), scale=float(scale),
                 n_frames=int(t.size), fps=float(fps), t_first=float(t[0]), t_last=float(t[-1]),

@@ -114,6 +114,15 @@ summary.json
 ``figures``
     File names under ``figures/`` (empty when `modalsuper.report.plot` is not
     available; ``figures_note`` says why).
+``motion``
+    Per variant (`modalsuper.workflows.animate.write_motion`): ``strip``
+    (``figures/<variant>_motion.png``), ``video`` (``<variant>_motion.mp4``,
+    or ``.gif`` without an encoder), ``pvd`` (``<variant>_motion.pvd``, one
+    VTU per frame in ``<variant>_motion/``), ``scale`` (the elastic
+    exaggeration drawn; rigid motion true to scale), ``n_frames``, ``fps``,
+    ``t_first``, ``t_last`` (s), ``mode`` (``number``, ``freq_hz``: the lowest
+    excited mode, whose period sets the frames), ``timings_s``; ``note``
+    when something was not written. ``timings_s.write_motion`` is its time.
 
 results.h5
 ----------
@@ -160,6 +169,8 @@ from ..response.truncation import truncation_report
 from ..sensors import SensorSet, paper_sensors
 from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum, window_info
 from ..spectra.peaks import mode_clusters
+from ..report.motion import Wall
+from .animate import ModalMotion, lowest_excited_mode, write_motion
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -205,6 +216,9 @@ class DemoConfig:
     window : str
         Spectral window.
     quick : bool
+    motion_frames, motion_fps : int, float
+        Frames of the motion video and ParaView series, and the video's frame
+        rate (`modalsuper.workflows.animate.write_motion`).
     """
 
     h: float = 0.15
@@ -222,10 +236,12 @@ class DemoConfig:
     window: str = "hann"
     quick: bool = False
     wall: str = "contact"
+    motion_frames: int = 40
+    motion_fps: float = 10.0
 
 
 DEFAULT = DemoConfig()
-QUICK = replace(DEFAULT, n_modes=30, t_max=120.0, quick=True)
+QUICK = replace(DEFAULT, n_modes=30, t_max=120.0, quick=True, motion_frames=24)
 
 
 def sampling_plan(freq_hz, *, fs_factor=FS_FACTOR, n_resolve=N_RESOLVE, t_max=600.0,
@@ -317,6 +333,10 @@ class VariantRun:
     velocity_detail : Signals or None
         The first seconds (the contact and four periods of the lowest mode)
         at 20 samples per period of the fastest mode, for the figures.
+    load : ForceHistories or Load
+        The force on the body (the contact's, or the prescribed pulse).
+    v0 : ndarray, shape (n_dofs,)
+        Nodal velocity at t = 0, m/s (the approach).
     """
 
     summary: dict
@@ -333,6 +353,8 @@ class VariantRun:
     i_spectrum: int
     contact: object = None
     velocity_detail: object = None
+    load: object = None
+    v0: object = None
 
     def to_dict(self) -> dict:
         """The JSON-ready summary of the variant."""
@@ -485,7 +507,8 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     return VariantRun(summary=jsonable(summary), body=body, model=model, basis=basis,
                       table=basis.table(model), t=t, velocity=velocity,
                       velocity_elastic=velocity_el, spec_freq=freq_s, spectrum=spectrum,
-                      balance=bal, i_spectrum=i0, contact=contact, velocity_detail=detail)
+                      balance=bal, i_spectrum=i0, contact=contact, velocity_detail=detail,
+                      load=load, v0=v0)
 
 
 def _impact(config, contact, load, pulse, r_end, model):
@@ -591,8 +614,36 @@ def _figures(runs, fig_dir):
     return files, note
 
 
+def _motion(r, variant, out, config, pictures):
+    """The motion of one variant (`write_motion`): its summary entry."""
+    if r.load is None:
+        return dict(note="no load kept in the run (VariantRun.load is None)")
+    eps = r.summary["impact"].get("episodes") or []
+    span = (eps[0]["t_start"], eps[-1]["t_end"]) if eps else \
+        (0.0, float(r.summary["impact"]["duration"]))
+    if r.contact is not None:
+        wall = Wall(np.asarray(r.contact.wall.normal), r.contact.wall.plane_offset(r.body))
+    else:   # the prescribed pulse pushes the nose (-x side) as the wall would
+        wall = Wall(np.array([1.0, 0.0, 0.0]), float(r.body.points[:, 0].min()))
+    number, freq = lowest_excited_mode(r.basis, r.load, span[1], v0=r.v0, model=r.model)
+    note = ("linear theory: rigid rotation linearised" if r.basis.n_rigid > 3 else
+            "the rigid block moves along x only")
+    info = write_motion(ModalMotion(r.basis, r.load, v0=r.v0, model=r.model), r.body, out,
+                        variant, t_contact=span, period=1.0 / freq,
+                        n_frames=config.motion_frames, fps=config.motion_fps, wall=wall,
+                        title=f"{variant} horse", notes=(note, f"{config.wall} wall"),
+                        strip_dir=out / "figures", pictures=pictures)
+    info["mode"] = dict(number=number, freq_hz=freq)
+    return info
+
+
 def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) -> dict:
-    """Write summary.json, results.h5, body.vtu, body_free.vtu, figures and the report.
+    """Write summary.json, results.h5, body.vtu, body_free.vtu, figures, the motion and the report.
+
+    The motion of each variant (`modalsuper.workflows.animate.write_motion`):
+    ``figures/<variant>_motion.png``, ``<variant>_motion.mp4`` and
+    ``<variant>_motion.pvd`` with ``<variant>_motion/`` (the strip and the
+    video only with `figures`).
 
     Parameters
     ----------
@@ -624,6 +675,15 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     t2 = time.perf_counter()
     fig_files, fig_note = _figures(runs, out / "figures") if figures else ([], "disabled")
     t3 = time.perf_counter()
+    motion = {}
+    for v in VARIANTS:
+        try:
+            motion[v] = _motion(runs[v], v, out, config, pictures=figures)
+        except ImportError as exc:  # matplotlib or imageio missing: the series alone
+            log.warning("[%s] motion pictures not written (%s)", v, exc)
+            motion[v] = dict(_motion(runs[v], v, out, config, pictures=False),
+                             note=f"no strip or video: {exc}")
+    t4 = time.perf_counter()
     c = runs["constrained"]
     summary = dict(
         mesh=c.summary["mesh"],
@@ -635,17 +695,19 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
                       wall=config.wall,
                       window=config.window),
         variants={v: runs[v].summary for v in VARIANTS},
-        figures=fig_files, figures_note=fig_note,
+        figures=fig_files, figures_note=fig_note, motion=motion,
         timings_s={},
     )
     tables = {v: runs[v].table for v in VARIANTS}
     summary["timings_s"]["write"] = time.perf_counter() - t0
-    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_figures=t3 - t2)
+    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_figures=t3 - t2,
+                                write_motion=t4 - t3)
     summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
                                          for v in VARIANTS) + summary["timings_s"]["write"])
     summary = jsonable(summary)
     write_report(summary, tables, out)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "
-        f"report.html{', figures/' if fig_files else ''}")
+        f"report.html{', figures/' if fig_files else ''}, <variant>_motion.pvd"
+        f"{', <variant>_motion.mp4' if figures else ''}")
     return summary
