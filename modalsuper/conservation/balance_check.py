@@ -48,8 +48,8 @@ class Balance:
     Six-vectors are ``[x, y, z, rx, ry, rz]``: linear momentum (kg m/s) or
     impulse (N s), then angular momentum about the centre of mass (kg m^2/s)
     or moment of the impulse (N m s). Errors are dimensionless (see the
-    scales below); each ``ok_*`` compares one with its tolerance in
-    `modalsuper.tolerances`.
+    scales below); each ``ok_*`` compares one, per route and time,
+    with a tolerance that knows the arithmetic (``tolerances``, ``bound_parts``).
 
     Attributes
     ----------
