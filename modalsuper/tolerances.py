@@ -358,7 +358,8 @@ MOTION_EXCITED_RTOL = 1e-2
 
 #: Safety factor of the probabilistic rounding bound ``sqrt(k) eps`` of a sum of k terms
 #: (Higham & Mary 2019) in the a-posteriori bounds of `balance`; the worst-case bound is
-#: ``k eps``. Measured on the false alarms of issue 16 (t = 1e6 and 1e8 s, a 1e-4 m plate,
-#: a sliver cell), the nodal errors were 5 to 200 times below the bound with this factor
-#: (tests/test_balance_tolerance.py).
+#: ``k eps``. Measured on the false alarms of issue 16 (tests/test_balance_tolerance.py:
+#: t = 1e6 and 1e8 s, a 1e-4 m plate, a sliver cell), the nodal energy errors were 4 949,
+#: 458, 256 and 255 times below the nodal bound with this factor (the bound sums worst-case
+#: magnitudes per DOF); the modal route's tolerance stays 1.01e-12.
 ROUNDING_SAFETY = 4.0
