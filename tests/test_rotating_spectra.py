@@ -19,7 +19,7 @@ the inertial frame (velocity). Oracles and tolerances:
 3. General tumbling (regime "minor", f_body = 0.183 Hz, f_prec = 0.121 Hz): the
    predicted amplitudes against the DTFT of a 256 s closed-form record at the
    predicted frequencies with a Blackman-Harris window (side lobes -92 dB):
-   within 1e-4 of the sensor's largest line for every line without another line
+   within 1e-5 of the sensor's largest line (measured 9e-7) for every line without another line
    within 8 bins, which holds every line above 1e-4 of the largest; `identify` against
    the FFT (Hann): every peak labelled and within one bin (fs / n) of its line,
    precision = recall = 1, peak amplitudes within the Hann scalloping and
@@ -259,7 +259,7 @@ def test_tumbling_lines_against_the_windowed_dtft(box, tumbling):
     E = np.exp(-2j * np.pi * np.outer(t, line.freq[alone]))
     dtft = 2 * np.abs(np.einsum("pct,tf->pcf", x * w, E)).reshape(-1, alone.size) / w.sum()
     err = np.abs(dtft - line.amplitude[:, alone])
-    assert np.all(err <= 1e-4 * top), err.max() / top.min()
+    assert np.all(err <= 1e-5 * top), (err / top).max()
 
 
 def test_tumbling_fft_peaks_are_labelled_within_a_bin(box, tumbling):
@@ -380,3 +380,25 @@ def test_bad_inputs(box, steady):
         S.rotation_fourier(fr.rotation, rtol=0.0)
     with pytest.raises(InputError, match="needs more than max_samples = 64 samples"):
         S.rotation_fourier(TorqueFreeRotation(J_BOX, [2.0, 1.0, 3.0]), max_samples=64)
+
+
+def test_a_peak_takes_the_label_of_the_strongest_line_within_the_resolution():
+    """Two predicted lines 0.01 Hz apart (resolution 0.2 Hz): the strong mode line labels the
+    peak, not the weak sideband beside it (nor the rotation line far away)."""
+    fs, n = 100.0, 1000
+    t = np.arange(n) / fs
+    x = np.cos(2 * np.pi * 10.0 * t) + 0.05 * np.cos(2 * np.pi * 10.01 * t) \
+        + 0.5 * np.cos(2 * np.pi * 2.0 * t)
+    sigs = Signals(t, np.stack([x, 0 * x, 0 * x])[None], ("a",), np.zeros((1, 3)), "velocity")
+    amp = np.zeros((3, 3))
+    amp[0] = [0.5, 1.0, 0.05]
+    line = SR.RotatingLineSpectrum(
+        freq=np.array([2.0, 10.0, 10.01]), amplitude=amp, kind=("rotation", "mode", "sideband"),
+        mode=np.array([0, 1, 1]), orders=np.array([[0, 1], [0, 0], [1, 0]]), quantity="velocity",
+        sensors=("a",), f_body=0.01, f_prec=2.0, mode_freq=np.array([10.0]),
+        mode_numbers=np.array([1]), regime="major")
+    basis = type("B", (), {"mode_numbers": np.array([1])})()
+    r = S.identify(sigs, basis, line)["a"]
+    assert [lb.text for lb in r.labels] == ["f_prec", "f_1"]
+    assert r.matched_modes == [None, 1] and r.predicted_modes == [1]
+    assert [lb.text for lb in r.predicted_lines] == ["f_prec", "f_1"]  # 0.05 < threshold
