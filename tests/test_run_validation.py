@@ -356,3 +356,84 @@ def test_scene_copy_is_unchanged_by_validation():
     before = copy.deepcopy(d)
     Scene.from_dict(d)
     assert d == before and np.isfinite(d["time"]["fs"])
+
+
+# -- [body] merge_nodes / --merge-nodes ------------------------------------------------------
+def _cracked_bar(path):
+    """The bar with every node of its mid-plane x = 0.5 doubled for the cells beyond it."""
+    import meshio
+
+    body = box_mesh(1.0, 0.1, 0.1, n=(4, 1, 1), order=2)
+    pts, cells = np.array(body.points), np.array(body.cells)
+    right = pts[cells].mean(axis=1)[:, 0] > 0.5
+    mid = np.flatnonzero(np.abs(pts[:, 0] - 0.5) < 1e-12)
+    new = {int(i): pts.shape[0] + k for k, i in enumerate(mid)}
+    pts = np.vstack([pts, pts[mid]])
+    cells[right] = np.vectorize(lambda i: new.get(int(i), i))(cells[right])
+    meshio.write(path, meshio.Mesh(pts, [("tetra10", cells)]))
+    return len(mid)
+
+
+MERGE_SCENE = """
+[body]
+mesh = "{mesh}"
+{merge}
+[material]
+E = 1e6
+nu = 0.3
+rho = 1000.0
+[modes]
+n_modes = 6
+[load]
+kind = "force"
+point = [1.0, 0.05, 0.05]
+direction = [-1.0, 0.0, 0.0]
+impulse = 1.0
+duration = 0.001
+[time]
+t_end = 0.2
+fs = 100.0
+[[sensors]]
+name = "tip"
+point = [0.0, 0.05, 0.05]
+"""
+
+
+def test_merge_nodes_key_and_flag(tmp_path, capsys):
+    from modalsuper.geometry.body import MeshError
+    from modalsuper.workflows.scene import Scene as S
+
+    n_mid = _cracked_bar(tmp_path / "cracked.vtu")
+    save(box_mesh(1.0, 0.1, 0.1, n=(4, 1, 1), order=2), tmp_path / "clean.vtu")
+    (tmp_path / "s.toml").write_text(MERGE_SCENE.format(mesh="cracked.vtu", merge=""))
+    # refused as it is: the duplicates are a crack
+    with pytest.raises(MeshError, match="coincident"):
+        run_scene(S.from_toml(tmp_path / "s.toml"), cache=False)
+    assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "coincident" in capsys.readouterr().err
+    # merged: the same signals as the clean mesh (the oracle), with the count in a warning
+    (tmp_path / "m.toml").write_text(MERGE_SCENE.format(mesh="cracked.vtu",
+                                                        merge="merge_nodes = true"))
+    (tmp_path / "c.toml").write_text(MERGE_SCENE.format(mesh="clean.vtu", merge=""))
+    clean = run_scene(S.from_toml(tmp_path / "c.toml"), cache=False).signals["velocity"]["tip"]
+    with pytest.warns(UserWarning, match=rf"merged {n_mid} coincident node\(s\)"):
+        merged = run_scene(S.from_toml(tmp_path / "m.toml"), cache=False)
+    np.testing.assert_allclose(merged.signals["velocity"]["tip"], clean,
+                               atol=1e-9 * np.abs(clean).max())
+    with pytest.warns(UserWarning, match=rf"merged {n_mid} coincident node\(s\)"):
+        assert main(["run", str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"),
+                     "--merge-nodes", "--no-cache", "--quiet"]) == 0
+    assert (tmp_path / "o" / "run.json").exists()
+
+
+def test_merge_nodes_is_for_mesh_files_only(no_meshing, tmp_path, capsys):
+    d = _bar()
+    d["body"]["merge_nodes"] = True
+    with pytest.raises(SceneError, match=r"merge_nodes = true applies to a mesh file"):
+        Scene.from_dict(d)
+    d["body"]["merge_nodes"] = "yes"
+    with pytest.raises(SceneError, match=r"\[body\] merge_nodes must be true or false"):
+        Scene.from_dict(d)
+    with pytest.raises(SceneError, match=r"--merge-nodes applies to a scene whose \[body\] is a "
+                                         r"mesh file"):
+        Scene.from_dict(_bar()).with_merge_nodes()

@@ -17,6 +17,9 @@ def add_parser(sub):
                    help="a scene file (TOML) or a built-in scene: horse-wall, horse-wall-free, bar-tap")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
+    p.add_argument("--merge-nodes", action="store_true",
+                   help="merge coincident nodes of the scene's mesh file (an unmerged export) "
+                        "instead of refusing it; the same as [body] merge_nodes = true")
     add_progress_options(p)
     p.set_defaults(func=run)
     return p
@@ -28,6 +31,8 @@ def run(args) -> int:
 
     say = progress_printer(args)
     scene = Scene.from_toml(resolve_scene(args.scene))     # errors: one line, exit 2 (main)
+    if args.merge_nodes:
+        scene = scene.with_merge_nodes()
     check_run(scene, args.out)                             # --out, sizes: before any meshing
     result = run_scene(scene, cache=not args.no_cache, progress=say)
     path = write_results(result, args.out)

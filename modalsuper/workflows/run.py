@@ -100,7 +100,7 @@ def _build_body(spec):
     """
     ins = spec["insert"]
     if "mesh" in spec:
-        body = io.load_mesh(spec["mesh"])
+        body = io.load_mesh(spec["mesh"], merge=spec.get("merge_nodes", False))
     else:
         build = getattr(shapes, spec["shape"])
         kw = dict(spec["params"])

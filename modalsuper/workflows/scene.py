@@ -10,7 +10,9 @@ Format (every table and key; ``*`` marks required ones)::
 
     [body]                   * shape = "horse" | "camel" | "sphere" | "bar", or mesh = "file"
                                (relative to the scene file); other keys go to the
-                               shape function (h, order, scale, leg_length, ...)
+                               shape function (h, order, scale, leg_length, ...);
+                               with mesh: merge_nodes = true merges coincident nodes
+                               (`modalsuper.geometry.io.load_mesh`, ``merge=True``)
     [body.insert]              box* = [[x0, y0, z0], [x1, y1, z1]], free = ["x", ...]
     [material]               * E* (Pa), nu*, rho* (kg/m^3)
     [modes]                  * n_modes = int | f_max = Hz (one of them*);
@@ -39,7 +41,7 @@ import json
 import math
 import sys
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 if sys.version_info >= (3, 11):
@@ -193,6 +195,19 @@ class Scene:
                               what=f"shape {body['shape']!r}")
         return scene
 
+    def with_merge_nodes(self) -> "Scene":
+        """This scene with ``[body] merge_nodes = true`` (``modalsuper run --merge-nodes``).
+
+        Raises
+        ------
+        SceneError
+            The body is a built-in shape, not a mesh file.
+        """
+        if "mesh" not in self.body:
+            raise SceneError("--merge-nodes applies to a scene whose [body] is a mesh file "
+                             f"(mesh = ...), not shape = {self.body['shape']!r}")
+        return replace(self, body={**self.body, "merge_nodes": True})
+
     def references(self) -> tuple:
         """The landmarks and node sets the scene names, as ``(where, kind, name)``.
 
@@ -272,14 +287,21 @@ def _body(d, base_dir):
     kind = _one_of(d, ("shape", "mesh"), "body")
     out = {"insert": None}
     rest = {k: v for k, v in d.items() if k not in ("shape", "mesh", "insert")}
+    merge = rest.pop("merge_nodes", False)
+    if not isinstance(merge, bool):
+        raise SceneError(f"[body] merge_nodes must be true or false, got {merge!r}")
     if kind == "mesh":
         if not isinstance(d["mesh"], str):
             raise SceneError(f"[body] mesh must be a string path, got {d['mesh']!r}")
+        out["merge_nodes"] = merge
         if rest:
             raise SceneError(f"unknown key(s) {sorted(rest)} in [body] with mesh = ...; "
                              "shape parameters only apply to built-in shapes")
         out["mesh"] = (base_dir / d["mesh"]).resolve()
     else:
+        if merge:
+            raise SceneError("[body] merge_nodes = true applies to a mesh file (mesh = ...); "
+                             "the built-in shapes have no coincident nodes")
         if d["shape"] not in SHAPES:
             raise SceneError(f"[body] shape must be one of {list(SHAPES)}, got {d['shape']!r}")
 
