@@ -25,13 +25,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true",
                         help="show the traceback of a user error instead of one line")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from . import demo
+    from . import animate, demo
     from . import modes
     from . import run
 
     modes.add_parser(sub)
     run.add_parser(sub)
     demo.add_parser(sub)
+    animate.add_parser(sub)
     return parser
 
 

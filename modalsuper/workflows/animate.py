@@ -256,14 +256,16 @@ def strip_times(t_contact, period, *, approach=None) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape (6,)
-        ``t0 - approach, t0, (t0 + t1) / 2, t1, t1 + period / 2, t1 + period``.
+    ndarray, shape (6,) or (5,)
+        ``t0 - approach, t0, (t0 + t1) / 2, t1, t1 + period / 2, t1 + period``
+        (without the first when `approach` is 0).
     """
     t0, t1 = (float(x) for x in t_contact)
     period = _positive("period", period, "s")
     approach = 0.5 * period if approach is None else _positive("approach", approach, "s",
                                                                 zero=True)
-    return np.array([t0 - approach, t0, 0.5 * (t0 + t1), t1, t1 + 0.5 * period, t1 + period])
+    t = [t0 - approach] if approach > 0 else []
+    return np.array(t + [t0, 0.5 * (t0 + t1), t1, t1 + 0.5 * period, t1 + period])
 
 
 def lowest_excited_mode(basis, load, t, *, v0=None, model=None):
@@ -457,7 +459,9 @@ def animate_scene(scene, out_dir, *, name=None, n_frames=40, fps=10.0, scale=Non
     say = progress or (lambda m: None)
     tm = {}
     t0 = time.perf_counter()
+    run_stages.check_run(scene)
     body = run_stages._build_body(scene.body)
+    run_stages.check_body(scene, body)
     cons = None
     if scene.body["insert"] is not None:
         cons = RigidInsert("insert", free=scene.body["insert"]["free"])
