@@ -363,3 +363,8 @@ MOTION_EXCITED_RTOL = 1e-2
 #: 458, 256 and 255 times below the nodal bound with this factor (the bound sums worst-case
 #: magnitudes per DOF); the modal route's tolerance stays 1.01e-12.
 ROUNDING_SAFETY = 4.0
+
+#: `floating.tumbling`: a contact whose linear theory differs from the floating
+#: frame at the hand-over by more than this (position relative to the body's
+#: size, or energy relative) is reported in the notes and logged as a warning.
+HANDOVER_RTOL = 1e-3
