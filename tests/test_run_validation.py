@@ -85,7 +85,7 @@ BEFORE_MESHING = [
     (_bar, _set(("load", "direction"), [0.0, 0.0, 0.0]), r"\[load\] direction must be a non-zero"),
     (_bar, lambda d: [d["load"].pop(k) for k in ("impulse", "duration")] and d["load"].update(
         history=[[0.0, 0.0], [2e-3, 1.0], [1e-3, 0.0]]),
-     r"\[load\] times must be non-decreasing, but times\[2\]=0.001 < times\[1\]=0.002"),
+     r"\[load\] history: times must be non-decreasing, but times\[2\]=0.001 < times\[1\]=0.002"),
     (_bar, _set(("load", "duration"), -1e-3), r"\[load\] HalfSine duration must be > 0 s"),
     (_bar, _set(("load", "shape"), "boxcar"), r"\[load\] shape must be one of"),
     (_bar, _set(("load",), {"kind": "pulse", "speed": 0.1, "restitution": 2.0}),
@@ -98,7 +98,7 @@ BEFORE_MESHING = [
     (_bar, _set(("load", "point", 1), math.nan), r"\[load\] point\[1\]=nan: must be a finite"),
     (_bar, _set(("material", "nu"), 0.5), r"\[material\] Material nu=0.5"),
     # sensor names: files and HDF5 datasets
-    (_bar, _set(("sensors", 0, "name"), "a/b"), r"sensor name 'a/b' .* contains '/'"),
+    (_bar, _set(("sensors", 0, "name"), "a/b"), r"\[\[sensors\]\] sensor name 'a/b' .* contains '/'"),
     (_bar, _set(("sensors", 0, "name"), "a\\b"), r"contains '\\\\'"),
     (_bar, _set(("sensors", 0, "name"), "a\0b"), r"contains '\\x00'"),
     (_bar, _set(("sensors", 0, "name"), ""), r"sensor name '' .* non-empty"),

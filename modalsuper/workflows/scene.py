@@ -183,7 +183,7 @@ class Scene:
         names = [s["name"] for s in sensors]
         if len(set(names)) != len(names):
             raise SceneError(f"[[sensors]] names must be unique, got {names}")
-        _valid("[sensors]", lambda: check_file_names(names, "sensor name"))
+        _valid("[[sensors]]", lambda: check_file_names(names, "sensor name"))
         outputs = dict(data.get("outputs", {}))
         _check_table(outputs, "outputs", {"signals": bool})
         outputs.setdefault("signals", True)
@@ -384,7 +384,7 @@ def _load(d):
                 raise SceneError(f"[load] history must be an array of [t, f] pairs, got {h!r}")
             if not h:
                 raise SceneError("[load] history must hold at least two [t, f] pairs, got []")
-            _valid("load", lambda: Tabulated([r[0] for r in h], [r[1] for r in h]))
+            _valid("[load] history:", lambda: Tabulated([r[0] for r in h], [r[1] for r in h]))
         else:
             for k in ("duration",):
                 if k not in d:
