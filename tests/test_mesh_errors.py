@@ -251,6 +251,27 @@ def test_bad_node_tag_in_a_gmsh_file(tmp_path):
         load_mesh(path)
 
 
+@pytest.mark.parametrize("version, mixed", [("4.1", False), ("2.2", False), ("2.2", True)])
+def test_node_tag_zero_in_a_gmsh_file(tmp_path, version, mixed):
+    """meshio maps node tag 0 to the last node without a word; load_mesh refuses it."""
+    b = _bar()
+    if mixed:   # a triangle block before the tetrahedra: the v2.2 lines differ in length
+        path = _write_raw(tmp_path / "m.msh", b.points,
+                          [("triangle", b.cells[:2, :3]), ("tetra", b.cells)],
+                          file_format="gmsh22", binary=False)
+    else:
+        path = save(b, tmp_path / "m.msh", msh_version=version)
+    lines = path.read_text().splitlines()
+    k = lines.index("$Elements") + (3 if version == "4.1" else 2) + (2 if mixed else 0)
+    row = lines[k].split()
+    row[-2] = "0"                                       # a node of one tetrahedron
+    lines[k] = " ".join(row)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MeshError, match=r"m\.msh': element \d+ references node tag 0 \(nodes "
+                                        r"\[.*\]\); gmsh node tags start at 1"):
+        load_mesh(path)
+
+
 def test_bad_node_label_in_an_abaqus_file(tmp_path):
     b = _bar()
     cells = np.array(b.cells)

@@ -123,6 +123,66 @@ def _sniff(path: Path, fmt: str) -> None:
                                 f"{_TAILS[fmt].decode()}")
 
 
+def _ints(text: bytes) -> np.ndarray:
+    """Whitespace-separated integers (ValueError on anything else)."""
+    return np.fromstring(text.decode("ascii"), dtype=np.int64, sep=" ")
+
+
+def _check_gmsh_node_tags(path: Path) -> None:
+    """An ASCII .msh whose elements reference node tag 0 or below: `MeshError`.
+
+    meshio maps such a tag to the last node without a word (a silently wrong
+    cell); a tag above the largest node tag makes meshio fail (`_read` says
+    so). Binary files are not scanned.
+    """
+    with open(path, "rb") as f:
+        line = f.readline()
+        while line and line.strip() != b"$MeshFormat":
+            line = f.readline()
+        head = f.readline().split()
+        if len(head) < 2 or head[1] != b"0":
+            return                                       # binary (or damaged: meshio says)
+        v4 = head[0].startswith(b"4")
+        for line in f:
+            if line.strip() == b"$Elements":
+                break
+        else:
+            return
+        bad = None
+        try:
+            if v4:
+                for _ in range(int(f.readline().split()[0])):
+                    n = int(f.readline().split()[3])
+                    rows = _ints(b"".join(f.readline() for _ in range(n))).reshape(n, -1)
+                    hit = np.flatnonzero(rows[:, 1:].min(axis=1) < 1)
+                    if hit.size:
+                        bad = (rows[hit[0], 0], rows[hit[0], 1:])
+                        break
+            else:
+                n = int(f.readline())
+                lines = [f.readline() for _ in range(n)]
+                flat = _ints(b"".join(lines))
+                rows = flat.reshape(n, -1) if flat.size % n == 0 else None
+                if rows is None or np.ptp(rows[:, 2]) or np.ptp(rows[:, 1]):
+                    rows = None                          # mixed element types: line by line
+                    for ln in lines:
+                        r = _ints(ln)
+                        if r[3 + r[2]:].min() < 1:
+                            bad = (r[0], r[3 + r[2]:])
+                            break
+                else:
+                    nodes = rows[:, 3 + rows[0, 2]:]
+                    hit = np.flatnonzero(nodes.min(axis=1) < 1)
+                    if hit.size:
+                        bad = (rows[hit[0], 0], nodes[hit[0]])
+        except (ValueError, IndexError, UnicodeDecodeError):
+            return                                       # damaged: meshio's reader says how
+    if bad:
+        nodes = [int(t) for t in bad[1]]
+        raise MeshError(f"{str(path)!r}: element {int(bad[0])} references node tag "
+                        f"{min(nodes)} (nodes {nodes}); gmsh node tags start at 1")
+
+
 def _read(path: Path, fmt: str):
     """meshio.read, with every failure (even its SystemExit) as one `MeshFileError`."""
     import contextlib
@@ -239,6 +299,8 @@ def load_mesh(path, *, drop_orphans: bool = False, merge: bool = False) -> Body:
     if path.stat().st_size == 0:
         raise _unreadable(path, "the file is empty")
     _sniff(path, fmt)
+    if fmt == "gmsh":
+        _check_gmsh_node_tags(path)
     mesh = _read(path, fmt)
 
     blocks = [(i, b) for i, b in enumerate(mesh.cells) if b.type in _TET]
