@@ -402,3 +402,15 @@ def test_a_peak_takes_the_label_of_the_strongest_line_within_the_resolution():
     assert [lb.text for lb in r.labels] == ["f_prec", "f_1"]
     assert r.matched_modes == [None, 1] and r.predicted_modes == [1]
     assert [lb.text for lb in r.predicted_lines] == ["f_prec", "f_1"]  # 0.05 < threshold
+
+
+def test_rotating_line_spectrum_checks_its_shapes():
+    kw = dict(freq=[1.0, 2.0], amplitude=np.ones((3, 2)), kind=("rotation", "sideband"),
+              mode=[0, 1], orders=[[0, 1], [0, 1]], quantity="velocity", sensors=("a",),
+              f_body=0.1, f_prec=1.0, mode_freq=[1.0], mode_numbers=[1], regime="major")
+    line = SR.RotatingLineSpectrum(**kw)
+    assert not line.amplitude.flags.writeable and line.units == "m/s"
+    with pytest.raises(InputError, match=r"amplitude \(3 n_sensors, n_lines\).* disagree"):
+        SR.RotatingLineSpectrum(**{**kw, "amplitude": np.ones((6, 2))})
+    with pytest.raises(InputError, match=r"kind must be one of .*got \['wobble'\]"):
+        SR.RotatingLineSpectrum(**{**kw, "kind": ("rotation", "wobble")})

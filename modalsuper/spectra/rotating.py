@@ -52,7 +52,6 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -71,7 +70,8 @@ _FIRST_SAMPLES = 64
 
 
 def _projectors(axis):
-    """E_0, E_+, E_- of the rotation about the unit `axis`: R(a) = E_0 + e^{ia} E_+ + e^{-ia} E_-."""
+    """E_0, E_+, E_- of the rotation about the unit `axis`:
+    ``R(a) = E_0 + e^{ia} E_+ + e^{-ia} E_-``."""
     l = np.asarray(axis, dtype=np.float64)
     K = np.array([[0.0, -l[2], l[1]], [l[2], 0.0, -l[0]], [-l[1], l[0], 0.0]])
     E0 = np.outer(l, l)
@@ -106,7 +106,7 @@ class RotationFourier:
     n_samples : int
         Samples per period of the FFT that gave B_n (0 when B is constant).
     tail : float
-        Largest dropped ``|B_n|`` relative to ``|B_0|``-scale (max |B_n| kept).
+        Largest dropped ``max |B_n|`` relative to the largest ``max |B_n|`` (0: none dropped).
     """
 
     regime: str
@@ -281,6 +281,33 @@ class RotatingLineSpectrum:
     mode_numbers: np.ndarray
     regime: str
 
+    def __post_init__(self):
+        f = np.array(self.freq, dtype=np.float64)
+        a = np.array(self.amplitude, dtype=np.float64)
+        mode = np.array(self.mode, dtype=np.int64)
+        orders = np.array(self.orders, dtype=np.int64).reshape(-1, 2)
+        kind = tuple(self.kind)
+        sensors = tuple(self.sensors)
+        if (f.ndim != 1 or a.shape != (3 * len(sensors), f.size) or mode.shape != f.shape
+                or orders.shape != (f.size, 2) or len(kind) != f.size):
+            raise InputError(f"RotatingLineSpectrum: freq (n_lines,), amplitude (3 n_sensors, "
+                             f"n_lines), mode (n_lines,), orders (n_lines, 2) and kind disagree "
+                             f"for {len(sensors)} sensors: {f.shape}, {a.shape}, {mode.shape}, "
+                             f"{orders.shape}, {len(kind)}")
+        bad = sorted(set(kind) - set(LINE_KINDS))
+        if bad:
+            raise InputError(f"RotatingLineSpectrum: kind must be one of {list(LINE_KINDS)}, "
+                             f"got {bad}")
+        if self.quantity not in _UNITS:
+            raise InputError(f"quantity must be one of {list(_UNITS)}, got {self.quantity!r}")
+        for key, val in (("freq", f), ("amplitude", a), ("mode", mode), ("orders", orders),
+                         ("mode_freq", np.array(self.mode_freq, dtype=np.float64)),
+                         ("mode_numbers", np.array(self.mode_numbers, dtype=np.int64))):
+            val.setflags(write=False)
+            object.__setattr__(self, key, val)
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "sensors", sensors)
+
     @property
     def units(self) -> str:
         """SI unit of the amplitudes."""
@@ -438,9 +465,7 @@ def rotating_line_spectrum(response, basis, sensors, *, quantity="velocity",
     kinds = tuple("rotation" if mode[i] == 0 else
                   ("mode" if order[i, 0] == 0 and order[i, 1] == 0 else "sideband")
                   for i in lead)
-    arrays = dict(freq=gfreq[keep], amplitude=amp[:, keep], mode=mode[lead].copy(),
-                  orders=order[lead].copy(), mode_freq=fk.copy(), mode_numbers=numbers.copy())
-    for a in arrays.values():
-        a.setflags(write=False)
+    arrays = dict(freq=gfreq[keep], amplitude=amp[:, keep], mode=mode[lead],
+                  orders=order[lead], mode_freq=fk, mode_numbers=numbers)
     return RotatingLineSpectrum(kind=kinds, quantity=quantity, sensors=tuple(sensors.names),
                                 f_body=rf.f_body, f_prec=rf.f_prec, regime=rf.regime, **arrays)
