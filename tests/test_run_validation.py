@@ -437,3 +437,26 @@ def test_merge_nodes_is_for_mesh_files_only(no_meshing, tmp_path, capsys):
     with pytest.raises(SceneError, match=r"--merge-nodes applies to a scene whose \[body\] is a "
                                          r"mesh file"):
         Scene.from_dict(_bar()).with_merge_nodes()
+
+
+def test_f_max_is_budgeted_by_weyls_count(mesh_scene):
+    """f_max: the memory is checked for Weyl's count of the modes below it (no mode limit)."""
+    from modalsuper.geometry.io import load_mesh
+    from modalsuper.workflows.run import check_body
+
+    d, folder = mesh_scene
+    d["modes"] = {"f_max": 200.0}
+    scene = Scene.from_dict(d, base_dir=folder)
+    body = load_mesh(folder / "bar.vtu")
+    # the 1 x 0.1 x 0.1 m bar (0.01 m^3) of E = 1e6, nu = 0.3, rho = 1000 below 200 Hz:
+    # c_s = 19.6 m/s, c_p = 36.7 m/s, and Weyl's law gives 95.6 modes by hand
+    k = weyl_mode_count(float(body.signed_volumes().sum()), 200.0, 1e6, 0.3, 1000.0)
+    assert 95.4 < k < 95.8
+    with pytest.raises(InputError, match=r"\[modes\] f_max=200.0 Hz \(about 95 modes\) on 1575 "
+                                         r"DOFs needs more memory"):
+        check_body(scene, body, available=1.0)
+    check_body(scene, body, available=None)
+    d["modes"] = {"f_max": 1e6}  # Weyl: millions; capped at the mode limit, still only memory
+    with pytest.raises(InputError, match=r"about 784 modes"):
+        check_body(Scene.from_dict(d, base_dir=folder), body, available=1.0)
+    check_body(Scene.from_dict(d, base_dir=folder), body, available=None)

@@ -161,7 +161,8 @@ def check_eigen_budget(budget: EigenBudget, *, available="auto", what="n_modes",
         Bytes the solve may use; ``"auto"``: `available_memory` times
         `tolerances.BUDGET_MEMORY_FRACTION`; None: no memory check.
     what : str, optional
-        The parameter that asked for the modes, for the message.
+        The parameter that asked for the modes, for the message (``what=n``
+        is added unless it holds an ``=`` already).
     limit_modes : bool, optional
         Check the number of modes against `EigenBudget.max_modes` (False: the
         memory only, e.g. for a mode count that is an estimate).
@@ -197,8 +198,9 @@ def check_eigen_budget(budget: EigenBudget, *, available="auto", what="n_modes",
             f"many modes is the wrong tool ({budget.describe()}); ask for at most "
             f"{budget.max_modes} modes or use a finer mesh")
     if avail is not None and budget.bytes_total > avail:
+        label = what if "=" in what else f"{what}={budget.n_modes}"
         raise InputError(
-            f"{what}={budget.n_modes} on {budget.n_dofs} DOFs needs more memory than this "
+            f"{label} on {budget.n_dofs} DOFs needs more memory than this "
             f"machine has available: {budget.describe()} > {avail / _GIB:.3g} GiB ({source}); "
             "ask for fewer modes or use a coarser mesh")
     return budget
@@ -208,9 +210,10 @@ def weyl_mode_count(volume: float, f_max: float, E: float, nu: float, rho: float
     """Weyl's estimate of the number of elastic modes below `f_max` Hz.
 
     ``N(f) = (4 pi / 3) V f^3 (1 / c_p^3 + 2 / c_s^3)`` for a solid of volume
-    V with the wave speeds ``c_p``, ``c_s``; asymptotic in N, and an upper
-    estimate for a finite-element model (whose frequencies lie above the
-    exact ones).
+    V with the wave speeds ``c_p``, ``c_s``: the leading term, asymptotic in
+    N (a free boundary adds a positive surface term; a coarse mesh's
+    frequencies lie above the exact ones and it has fewer modes below f): an
+    estimate, used for the memory only, never to refuse a mode count.
 
     Parameters
     ----------

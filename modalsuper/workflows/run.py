@@ -209,7 +209,7 @@ def check_body(scene, body, *, available="auto"):
         k, what = int(scene.modes["n_modes"]), "[modes] n_modes"
         check_eigen_budget(estimate_eigen(body.n_points, k, n_free=n_free, n_rigid=n_rigid),
                            available=available, what=what)
-    else:  # f_max: Weyl's count, only for the memory (it is an upper estimate on a mesh)
+    else:  # f_max: Weyl's count, an estimate: only for the memory, at least the search's 20
         m = scene.material
         vol = float(body.signed_volumes().sum())
         k = weyl_mode_count(vol, scene.modes["f_max"], m["E"], m["nu"], m["rho"])
