@@ -72,7 +72,13 @@ class ContactResult:
     load : ForceHistories
         The force as a load (unit normals at the candidate nodes' DOFs).
     v0 : ndarray, shape (n_dofs,)
-        Initial velocity ``-speed * normal``, m/s.
+        Initial velocity ``-speed * normal``, m/s (with a general start, the
+        nodal velocity of `qd_init`).
+    q_init, qd_init : ndarray, shape (n_rigid + n,)
+        The modal state at t = 0 (zero and the projection of `v0` for the
+        approach; feed them to `modal_response` with `load`).
+    offset : float
+        The wall plane ``normal . x = offset``, m.
     episodes : tuple of Episode
     energy_before, energy_after : float
         Kinetic energy of the approach and total energy after the last
@@ -125,6 +131,9 @@ class ContactResult:
     residual_flexibility: np.ndarray
     energy_history: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    q_init: np.ndarray = None
+    qd_init: np.ndarray = None
+    offset: float = None
 
     @property
     def total_force(self) -> np.ndarray:

@@ -46,6 +46,7 @@ import scipy.sparse as sp
 from .. import tolerances as tol
 from ..geometry.validate import boundary_nodes
 from ..loads import ForceHistories
+from ..validation import real_number
 from ..response import _kernels as kern
 from .flexibility import contact_flexibility, residual_flexibility
 from .lcp import solve_lcp
@@ -113,7 +114,7 @@ class _Rigid:
 
 
 def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400_000,
-                  cache=True, cache_dir=None):
+                  cache=True, cache_dir=None, q_init=None, qd_init=None, offset=None):
     """Collision of `model` with a rigid wall, solved through `basis`.
 
     Parameters
@@ -139,6 +140,18 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         wall does no factorisation.
     cache_dir : str or path-like, optional
         Cache root (default `modalsuper.cache.cache_dir`).
+    q_init, qd_init : array_like, shape (n_rigid + n,), optional
+        A general start: the modal displacement and velocity at t = 0 (H0 then
+        elastic coordinates, as `modal_response`), e.g. a tumbling body seen in
+        a frame aligned with its current orientation (`floating.tumbling`).
+        Default: at rest in the reference configuration, moving at
+        ``-wall.speed * wall.normal`` (then `wall.speed` only scales the
+        tolerances). Give both or neither.
+    offset : float, optional
+        The plane ``normal . x = offset`` of the wall, m (default
+        `RigidWall.plane_offset`: `wall.gap` from the nearest boundary node of
+        the reference configuration). With a general start the automatic
+        candidates are the boundary nodes within reach of the plane at t = 0.
 
     Returns
     -------
@@ -182,29 +195,42 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     Phi = np.hstack([basis.phi0, basis.phi])
     n_r = basis.phi0.shape[1]
     omega_all = np.concatenate([np.zeros(n_r), basis.omega])
-    v0 = wall.initial_velocity(n_dofs)
-    Mv = model.M @ v0
-    qd_init = Phi.T @ Mv
-    r = v0 - basis.phi0 @ qd_init[:n_r]
-    rel = float(np.sqrt(max(r @ (model.M @ r), 0.0) / max(v0 @ Mv, 1e-300)))
-    if rel > tol.H0_RESIDUAL_RTOL:
-        raise ContactError(f"the approach velocity -speed * normal = {(-wall.speed * normal)!r} "
-                           f"m/s is not a free rigid motion of this model (relative residual "
-                           f"{rel:.2e} outside H0 = {basis.rigid_labels}); choose a normal "
-                           "along a free motion")
-    qd_init[n_r:] = 0.0  # the elastic modes are M-orthogonal to H0
-    energy_before = 0.5 * float(qd_init @ qd_init)
-    rigid = _Rigid(model, basis.phi0)
     body = model.body
     nb = boundary_nodes(body.cells)
-    d = wall.plane_offset(body, nb)
-    g0_nb = body.points[nb] @ normal - d
-    band = nb[g0_nb <= wall.gap + 20.0 * reach]
-    nodes = wall.candidate_nodes(model, reach, nb)
+    if (q_init is None) != (qd_init is None):
+        raise InputError("solve_contact: give both q_init and qd_init (a general start) or "
+                         "neither (the approach at -wall.speed * wall.normal)")
+    if qd_init is None:
+        v0 = wall.initial_velocity(n_dofs)
+        Mv = model.M @ v0
+        qd_init = Phi.T @ Mv
+        r = v0 - basis.phi0 @ qd_init[:n_r]
+        rel = float(np.sqrt(max(r @ (model.M @ r), 0.0) / max(v0 @ Mv, 1e-300)))
+        if rel > tol.H0_RESIDUAL_RTOL:
+            raise ContactError(f"the approach velocity -speed * normal = "
+                               f"{(-wall.speed * normal)!r} m/s is not a free rigid motion of "
+                               f"this model (relative residual {rel:.2e} outside H0 = "
+                               f"{basis.rigid_labels}); choose a normal along a free motion")
+        qd_init[n_r:] = 0.0  # the elastic modes are M-orthogonal to H0
+        q_init = np.zeros_like(qd_init)
+    else:
+        q_init, qd_init = (_modal_state(name, x, Phi.shape[1])
+                           for name, x in (("q_init", q_init), ("qd_init", qd_init)))
+        v0 = Phi @ qd_init
+    energy_before = 0.5 * float(qd_init @ qd_init + (omega_all * q_init) @ (omega_all * q_init))
+    rigid = _Rigid(model, basis.phi0)
+    d = wall.plane_offset(body, nb) if offset is None else real_number("offset", offset,
+                                                                          unit="m")
+    g_nb = body.points[nb] @ normal - d + _normal_rows(Phi, nb, normal) @ q_init
+    band = nb[g_nb <= max(wall.gap, g_nb.min()) + 20.0 * reach]
+    if offset is None or not (isinstance(wall.candidates, str) and wall.candidates == "auto"):
+        nodes = wall.candidate_nodes(model, reach, nb)
+    else:
+        nodes = nb[g_nb <= max(g_nb.min(), 0.0) + reach]
     timings["setup"] = time.perf_counter() - t0
     notes = []
     for widen in range(MAX_WIDEN + 1):
-        out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est,
+        out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d, t_est,
                      horizon, rigid, dict(backend=backend, cache=cache, cache_dir=cache_dir),
                      max_steps, timings, notes)
         extra = out.pop("penetrating")
@@ -221,7 +247,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     # the energy after, from every mode of the basis driven by the found force
     t_sep = out["episodes"][-1].t_end if out["episodes"] else 0.0
     from ..response.modal import modal_response
-    resp = modal_response(basis, load, [t_sep + 0.0], q_init=np.zeros_like(qd_init),
+    resp = modal_response(basis, load, [t_sep + 0.0], q_init=q_init,
                           qd_init=qd_init, derivatives=(0, 1))
     q, v = resp.q[:, 0], resp.qd[:, 0]
     energy_after = 0.5 * float(v @ v + (omega_all * q) @ (omega_all * q))
@@ -231,6 +257,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
                 n_steps=int(out["t"].size), residual_backend=out["backend"])
     return ContactResult(
         wall=wall, nodes=nodes, t=out["t"], force=out["force"], load=load, v0=v0,
+        q_init=q_init, qd_init=qd_init, offset=d,
         episodes=tuple(out["episodes"]), energy_before=energy_before,
         energy_after=energy_after, work=energy_after - energy_before,
         max_penetration=out["pen"], max_penetration_mid=out["pen_mid"],
@@ -286,7 +313,15 @@ def _one_blas_thread():
     return threadpool_limits(1, user_api="blas")
 
 
-def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_est, horizon,
+def _modal_state(name, x, n):
+    x = np.asarray(x, dtype=np.float64)
+    if x.shape != (n,) or not np.all(np.isfinite(x)):
+        raise InputError(f"{name} must be {n} finite modal coordinates (H0 then elastic), got "
+                         f"shape {x.shape}")
+    return x.copy()
+
+
+def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d, t_est, horizon,
            rigid, flex, max_steps, timings, notes):
     normal = np.asarray(wall.normal)
     t0 = time.perf_counter()
@@ -314,7 +349,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, qd_init, d, t_e
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()
     with _one_blas_thread():   # blocks of a few hundred: threads cost more than they give
-        q = np.zeros(omega_all.size)
+        q = q_init.copy()
         v = qd_init.copy()
         t = 0.0
         T_all, F_all, episodes, E_hist = [], [], [], []

@@ -177,7 +177,8 @@ def _first_below(gaps, a, b, level, dt, i_b):
     return float(b), i_b
 
 
-def wall_return(fr, wall, *, t_end, boundary=None) -> WallReturn:
+def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
+                allowance=0.0) -> WallReturn:
     """The first time after lift-off at which the floating body reaches the wall again.
 
     Parameters
@@ -191,6 +192,14 @@ def wall_return(fr, wall, *, t_end, boundary=None) -> WallReturn:
         End of the search (the record's end), s, > ``fr.t_start``.
     boundary : array_like of int, optional
         The boundary nodes (default: found from the body's cells).
+    offset : float, optional
+        The wall plane ``normal . x = offset``, m (default
+        ``wall.plane_offset(body)``, as `solve_contact`; `ContactResult.offset`).
+    allowance : float, optional
+        Before the lift-off, a penetration up to this depth (m, plus the touch
+        tolerance) is not a return: the floating frame starts from the linear
+        state at the end of a contact, whose positions differ from it by
+        ``O(theta^2 r)`` (`floating.tumbling` passes that difference).
 
     Returns
     -------
@@ -214,10 +223,11 @@ def wall_return(fr, wall, *, t_end, boundary=None) -> WallReturn:
                          f"(t_start = {fr.t_start!r} s), got {t_end!r} s")
     body = fr._model.body
     nb = boundary_nodes(body.cells) if boundary is None else np.asarray(boundary, dtype=np.int64)
-    d = wall.plane_offset(body, nb)
+    d = wall.plane_offset(body, nb) if offset is None else real_number("offset", offset, unit="m")
     gaps = _Gaps(fr, wall, nb, d)
     size = float(np.ptp(body.points, axis=0).max())
     tol = RETURN_GAP_RTOL * size
+    allowance = real_number("allowance", allowance, nonneg=True, unit="m")
     V, A = max(gaps.V, 1e-300), gaps.A
     t_prev = fr.t_start
 
@@ -226,7 +236,7 @@ def wall_return(fr, wall, *, t_end, boundary=None) -> WallReturn:
     t, t_lift, g_min = fr.t_start, None, np.inf
     while gaps.count <= RETURN_MAX_STEPS:
         g, gd = gaps(t)
-        level = tol if t_lift is not None else -tol
+        level = tol if t_lift is not None else -tol - allowance
         i = int(np.argmin(g))
         g_min = min(g_min, float(g[i])) if t_lift is not None else g_min
         if g[i] <= level:
