@@ -296,6 +296,18 @@ def test_no_volume_cells_nan_and_inf_coordinates(tmp_path):
             load_mesh(path)
 
 
+def test_a_damaged_sidecar(tmp_path):
+    path = save(_bar().with_landmarks(tip=[1.0, 0.05, 0.05]), tmp_path / "bar.vtu")
+    side = tmp_path / "bar.vtu.modalsuper.json"
+    assert load_mesh(path).landmarks["tip"][0] == 1.0
+    side.write_text('{"landmarks": {"tip": [1.0, 0.05')          # cut short
+    with pytest.raises(MeshFileError, match=r"cannot read the sidecar .*bar\.vtu\.modalsuper\.json"
+                                            r"' of the mesh \(JSONDecodeError"):
+        load_mesh(path)
+    with pytest.raises(TypeError, match="body must be a Body, got str"):
+        merge_coincident_nodes("bar.vtu")
+
+
 def test_empty_file_and_folder_under_a_mesh_name(tmp_path):
     (tmp_path / "empty.vtu").write_text("")
     with pytest.raises(InputFileError, match="empty.vtu': the file is empty"):

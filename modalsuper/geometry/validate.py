@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 from ..tolerances import COINCIDENT_NODE_RTOL, DEGENERATE_QUALITY  # noqa: E402
-from ..errors import InputError  # noqa: E402
+from ..errors import InputError, InputTypeError  # noqa: E402
 
 _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 
@@ -273,7 +273,7 @@ def merge_coincident_nodes(body: Body, tol: float | None = None) -> Merged:
     (8, 8, 0)
     """
     if not isinstance(body, Body):
-        raise InputError(f"body must be a Body, got {type(body).__name__}")
+        raise InputTypeError(f"body must be a Body, got {type(body).__name__}")
     tol = coincident_tolerance(body) if tol is None else tol
     rep = find_coincident_nodes(body.points, tol)
     n = body.n_points
