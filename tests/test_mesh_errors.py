@@ -29,11 +29,12 @@ def _bar(order=1):
     return box_mesh(L, B, C, n=(8, 2, 2), order=order)
 
 
-def _cracked(body):
-    """An unmerged export: the mid-section nodes with y < B/2 written twice, the cells right of
-    the mid-section taking the copies (half of the section is cracked, the body is one piece)."""
+def _cracked(body, y_max=B / 2 - 1e-9):
+    """An unmerged export: the mid-section nodes with y < y_max written twice, the cells right of
+    the mid-section taking the copies (by default half of the section is cracked and the body
+    is still one piece)."""
     pts = body.points
-    seam = np.flatnonzero(np.isclose(pts[:, 0], L / 2) & (pts[:, 1] < B / 2 - 1e-9))
+    seam = np.flatnonzero(np.isclose(pts[:, 0], L / 2) & (pts[:, 1] < y_max))
     copy = np.full(body.n_points, -1)
     copy[seam] = body.n_points + np.arange(seam.size)
     right = body.points[body.vertex_cells].mean(axis=1)[:, 0] > L / 2
@@ -65,6 +66,15 @@ def test_half_cracked_bar_is_refused_then_merged_to_the_clean_frequency(tmp_path
     assert merged.n_points == clean.n_points and merged.n_cells == clean.n_cells
     # oracle: the clean mesh, solved the same way; the merged mesh is the same mesh
     np.testing.assert_allclose(_f1(merged), f_clean, rtol=1e-10)
+
+
+def test_a_bar_cut_through_is_reported_as_coincident_nodes_not_as_two_pieces():
+    cut, n_dup = _cracked(_bar(), y_max=2 * B)
+    assert n_dup == 9
+    with pytest.raises(MeshError, match=r"^9 node\(s\) coincide") as e:
+        check_body(cut)
+    assert "pieces" not in str(e.value)
+    check_body(merge_coincident_nodes(cut).body)
 
 
 def test_check_body_refuses_coincident_nodes_of_a_body_built_in_memory():
