@@ -5,6 +5,10 @@
 - `modalsuper.floating.response`: `floating_response`, the floating-frame
   response after the last load (`FloatingResponse`: c(t), R(t) and the
   body-frame elastic modes combined, conservation, coupling estimates).
+- `modalsuper.floating.coupled`: `coupled_response`, the reduced FFRF model
+  with every rotation-deformation coupling kept (`CoupledResponse`, the same
+  API), and `decoupling_error`, the estimate `floating_response(frame="floating")`
+  switches on.
 - `modalsuper.floating.elliptic`: Jacobi elliptic functions and the integral of
   the third kind, accurate up to the separatrix (m -> 1), which it is built on.
 
@@ -15,9 +19,11 @@
 True
 """
 
+from .coupled import CoupledResponse, coupled_response, decoupling_error, inertia_invariants
 from .elliptic import complete_pi, jacobi, jacobi_inverse, jacobi_pi, quarter_period
 from .response import FloatingResponse, floating_response, rotation_from_vector
 from .rotation import TorqueFreeRotation
 
 __all__ = ["TorqueFreeRotation", "FloatingResponse", "floating_response", "rotation_from_vector",
+           "CoupledResponse", "coupled_response", "decoupling_error", "inertia_invariants",
            "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi", "quarter_period"]

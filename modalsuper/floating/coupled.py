@@ -263,7 +263,8 @@ class CoupledRigidMotion:
             raise InputError(f"t must be >= t_start: got t - t_start = {float(tau.min())!r} s")
         self._extend(float(tau.max()))
         Y = np.empty((tau.size, self._y0.size))
-        done = np.zeros(tau.size, dtype=bool)
+        done = tau == 0.0  # the initial state itself (also before any integration)
+        Y[done] = self._y0
         for t0, t1, sol in self._segments:
             mask = ~done & (tau <= t1)
             if mask.any():
@@ -378,7 +379,8 @@ class CoupledResponse(FloatingResponse):
                 f"error {c.get('angular_velocity_error', float('nan')):.3g}")
 
 
-def coupled_from_floating(fr, *, rtol=1e-10, reason="asked for") -> CoupledResponse:
+def coupled_from_floating(fr, *, rtol=1e-10, reason="asked for",
+                          invariants=None) -> CoupledResponse:
     """The coupled model from the initial state of a decoupled `FloatingResponse`.
 
     Parameters
@@ -393,6 +395,8 @@ def coupled_from_floating(fr, *, rtol=1e-10, reason="asked for") -> CoupledRespo
         energy of the rotation and vibration).
     reason : str, optional
         Why the coupled model is used (goes into the note).
+    invariants : InertiaInvariants, optional
+        Those of ``fr``'s basis and model, if already formed (`inertia_invariants`).
 
     Returns
     -------
@@ -404,7 +408,7 @@ def coupled_from_floating(fr, *, rtol=1e-10, reason="asked for") -> CoupledRespo
     if not (tol.COUPLED_RTOL_MIN <= rtol <= tol.COUPLED_RTOL_MAX):
         raise InputError(f"rtol must lie in [{tol.COUPLED_RTOL_MIN:g}, {tol.COUPLED_RTOL_MAX:g}] "
                          f"(DOP853's useful range), got rtol = {rtol!r}")
-    inv = inertia_invariants(fr._basis, fr._model)
+    inv = inertia_invariants(fr._basis, fr._model) if invariants is None else invariants
     R0, Om0 = fr.rotation.at(0.0)
     w0 = R0.T @ Om0
     q0, qd0 = np.asarray(fr.q_start), np.asarray(fr.qd_start)
@@ -448,12 +452,11 @@ def coupled_response(basis, model, load=None, *, t_start=None, q_init=None, qd_i
     TypeError
         `model` or `load` of the wrong type.
     """
-    fr = floating_response(basis, model, load, t_start=t_start, q_init=q_init, qd_init=qd_init,
-                           v0=v0, t_coupling=t_coupling)
-    return coupled_from_floating(fr, rtol=rtol)
+    return floating_response(basis, model, load, t_start=t_start, q_init=q_init, qd_init=qd_init,
+                             v0=v0, t_coupling=t_coupling, frame="floating-coupled", rtol=rtol)
 
 
-def decoupling_error(fr, t=None) -> dict:
+def decoupling_error(fr, t=None, *, invariants=None) -> dict:
     """First-order estimate of the decoupled model's relative error in the angular velocity.
 
     With the exact closed-form modal solution of `fr` and the same L, the
@@ -470,6 +473,8 @@ def decoupling_error(fr, t=None) -> dict:
         The decoupled model.
     t : array_like, optional
         Times (>= t_start); default the interval and sample count of ``fr.coupling``.
+    invariants : InertiaInvariants, optional
+        Those of ``fr``'s basis and model, if already formed.
 
     Returns
     -------
@@ -484,7 +489,7 @@ def decoupling_error(fr, t=None) -> dict:
         t = fr.t_start + np.linspace(0.0, fr.coupling.get("t_span", 0.0),
                                      max(int(fr.coupling.get("n_samples", 2)), 2))
     t = fr._times(t)
-    inv = inertia_invariants(fr._basis, fr._model)
+    inv = inertia_invariants(fr._basis, fr._model) if invariants is None else invariants
     R, Om = fr.rotation.at(t - fr.t_start)
     w = np.einsum("tji,tj->ti", R, Om)
     q, qd = fr._elastic_exact(t, (0, 1))

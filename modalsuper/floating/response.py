@@ -66,13 +66,17 @@ from ..response.modal import check_times, modal_response
 
 from ..loads import ForceHistories, Load
 from ..sensors import SensorSet, Signals
-from ..tolerances import ROTATION_LIMIT, SYMMETRY_RTOL
+from ..tolerances import FLOATING_OMEGA_RTOL, ROTATION_LIMIT, SYMMETRY_RTOL
 from .rotation import TorqueFreeRotation
 from ..errors import InputError, InputTypeError
 
-__all__ = ["FloatingResponse", "floating_response", "rotation_from_vector", "FLOATING_QUANTITIES"]
+__all__ = ["FloatingResponse", "floating_response", "rotation_from_vector", "FLOATING_QUANTITIES",
+           "FLOATING_FRAMES"]
 
 log = logging.getLogger(__name__)
+
+#: The floating-frame models `floating_response(frame=...)` offers.
+FLOATING_FRAMES = ("floating-decoupled", "floating", "floating-coupled")
 
 #: Quantities `FloatingResponse.at` evaluates.
 FLOATING_QUANTITIES = ("displacement", "velocity", "acceleration")
@@ -236,6 +240,10 @@ class FloatingResponse:
                            qd_init=np.concatenate([zeros, self.qd_start]),
                            derivatives=tuple(sorted(set(derivatives) | {0})))
         return [np.asarray((r.q, r.qd, r.qdd)[d])[6:] for d in derivatives]
+
+    def orientation(self, t):
+        """R(t) (n_t, 3, 3) and the inertial angular velocity Omega(t) (n_t, 3), rad/s, at ``t >= t_start``."""
+        return self.rotation.at(self._times(t) - self.t_start)
 
     def com(self, t):
         """Centre of mass c(t) at times ``t >= t_start``, shape (n_t, 3), m."""
@@ -404,6 +412,8 @@ class FloatingResponse:
                 f"{c['omega_ratio_squared']:.3g}, vibration angular momentum "
                 f"{100 * c['vibration_angular_momentum']:.3g} % of |L|, rotation at the start "
                 f"{c['theta_start']:.3g} rad")
+        if "angular_velocity_error" in c:
+            line += f", estimated angular-velocity error {c['angular_velocity_error']:.3g}"
         if c["theta_start"] > ROTATION_LIMIT:
             line += f" (> {ROTATION_LIMIT} rad: the linear theory during the load is doubtful)"
         return line
@@ -425,7 +435,8 @@ def _default_coupling_times(fr):
 
 
 def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_init=None,
-                      v0=None, t_coupling=None) -> FloatingResponse:
+                      v0=None, t_coupling=None, frame="floating-decoupled", omega_rtol=None,
+                      rtol=1e-10) -> FloatingResponse:
     """The floating-frame motion of a free body after the end of `load`.
 
     Parameters
@@ -447,10 +458,22 @@ def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_
         Times (>= t_start) over which the coupling estimates are sampled;
         default 20 periods of the lowest elastic mode at 8 points per period of
         the fastest, and one period of the body angular velocity.
+    frame : {"floating-decoupled", "floating", "floating-coupled"}, optional
+        The model: the closed form above (default); ``"floating"``: the closed
+        form unless `coupled.decoupling_error` estimates its relative error in
+        the angular velocity above `omega_rtol`, then the coupled model (with
+        the reason in its note); ``"floating-coupled"``: the coupled FFRF model
+        (`modalsuper.floating.coupled`) from the same initial state.
+    omega_rtol : float, optional
+        The switch's tolerance for ``frame="floating"``; default
+        `tolerances.FLOATING_OMEGA_RTOL` (1e-3).
+    rtol : float, optional
+        DOP853 relative tolerance of the coupled model.
 
     Returns
     -------
     FloatingResponse
+        A `coupled.CoupledResponse` (same API) when the coupled model is used.
 
     Raises
     ------
@@ -461,6 +484,12 @@ def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_
         `model` or `load` of the wrong type.
     """
     _check_model(basis, model)
+    if frame not in FLOATING_FRAMES:
+        raise InputError(f"frame must be one of {list(FLOATING_FRAMES)}, got {frame!r}")
+    limit = FLOATING_OMEGA_RTOL if omega_rtol is None else omega_rtol
+    if not (isinstance(limit, (int, float, np.floating)) and np.isfinite(limit) and limit > 0):
+        raise InputError(f"omega_rtol must be a positive relative tolerance (e.g. 1e-3), "
+                         f"got {omega_rtol!r}")
     end = _load_end(load)
     if t_start is None:
         t_start = end
@@ -504,5 +533,15 @@ def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_
                           _model=model, _G=G, _A=A, _s=s, **arrays)
     tc = _default_coupling_times(fr) if t_coupling is None else t_coupling
     fr.coupling.update(fr.coupling_over(tc))
+    if frame != "floating-decoupled":
+        from .coupled import coupled_from_floating, decoupling_error, inertia_invariants
+        inv = inertia_invariants(basis, model)
+        err = decoupling_error(fr, tc, invariants=inv)["angular_velocity"]
+        fr.coupling["angular_velocity_error"] = err
+        if frame == "floating-coupled" or err > limit:
+            reason = ("asked for" if frame == "floating-coupled" else
+                      f"switched from the decoupled form: its estimated angular-velocity error "
+                      f"{err:.3g} > omega_rtol = {limit:g}")
+            fr = coupled_from_floating(fr, rtol=rtol, reason=reason, invariants=inv)
     log.info("%s", fr.note)
     return fr

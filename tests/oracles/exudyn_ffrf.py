@@ -65,11 +65,11 @@ def exudyn_floating(basis, model, fr, t, *, nodes=(), rtol=1e-10, atol=1e-10, ma
     ti.automaticStepSize = True
     ti.relativeTolerance, ti.absoluteTolerance = rtol, atol
     ti.verboseMode = 0
-    ss.solutionSettings.writeSolutionToFile = False
-    ss.displayStatistics = False
+    ss.solution.file.write = False
+    ss.show.statistics = False
     if "RotVec" in node_type or "RotationVector" in node_type:
         ti.explicit.useLieGroupIntegration = True
-    ss.linearSolverType = exu.LinearSolverType.EigenDense
+    ss.linearSolver.solverType = exu.LinearSolverType.EigenDense
     ti.solverType = getattr(exu.DynamicSolverType, solver)
 
     # step to each output time and read the state there
