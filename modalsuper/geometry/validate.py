@@ -326,8 +326,9 @@ def _coincident_message(body: Body, rep: np.ndarray, tol: float) -> str:
         f"{dup.size} node(s) coincide with another node (distance <= {tol:.3g} m, "
         f"{COINCIDENT_NODE_RTOL:g} x the median edge length), first at {where}"
         + (f"; {n_orphan} of the coincident nodes belong to no cell" if n_orphan else "")
-        + ": an unmerged export (the mesh is cracked there); load_mesh(path, merge=True), "
-        "modalsuper modes --merge-nodes or merge_coincident_nodes(body) merges them"
+        + ": an unmerged export (the mesh is cracked there); merge them with --merge-nodes "
+        "(modalsuper modes, run), [body] merge_nodes = true, load_mesh(path, merge=True) or "
+        "merge_coincident_nodes(body)"
     )
 
 
