@@ -18,10 +18,11 @@ Three writers, one per format:
 Rendering is matplotlib's Agg: the boundary triangles (vertex triangles of the
 boundary faces, oriented outward once) are projected on the view plane, the
 ones facing away are culled and the rest drawn far to near (painter's sort)
-in one ``draw_gouraud_triangles`` call per view, the colours per vertex. One
-figure is drawn again for every frame (no figure per frame). Measured on the
-demo horse (3 548 boundary triangles, 640 x 384 px): 35 ms a frame with a
-PolyCollection (one Path per triangle), 15-20 ms with this path and culling.
+in one ``draw_gouraud_triangles`` call per view, the colours per vertex (a
+PolyCollection builds one Path per triangle and was slower). One figure serves
+all frames: its static parts (wall, colour bar, title) are drawn once and
+restored for each frame. Frames are drawn in this process (a pool of two
+forked processes was measured slower on a loaded 2-core machine).
 
 >>> import numpy as np
 >>> from modalsuper.geometry import box_mesh

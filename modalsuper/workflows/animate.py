@@ -373,9 +373,16 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
     tm = {}
     t0 = time.perf_counter()
     t = frame_times(n_frames, t_contact, period, n_periods=n_periods, approach=approach)
-    video_frames = motion_frames(motion, t, body, wall=wall, title=title, notes=notes)
-    snaps = motion_frames(motion, strip_times(t_contact, period, approach=approach), body,
-                          wall=wall, title=title, notes=notes) if pictures else None
+    t_snap = strip_times(t_contact, period, approach=approach) if pictures else np.zeros(0)
+    _check_motion(motion)
+    fields = motion.fields(np.concatenate([t, t_snap]))     # one evaluation for both
+    kw = dict(body=body, wall=wall, title=title, notes=tuple(notes))
+    video_frames = MotionFrames(t=t, displacement=fields[0][:, :, :t.size],
+                                velocity=fields[1][:, :, :t.size],
+                                elastic=fields[2][:, :, :t.size], **kw)
+    snaps = MotionFrames(t=t_snap, displacement=fields[0][:, :, t.size:],
+                         velocity=fields[1][:, :, t.size:], elastic=fields[2][:, :, t.size:],
+                         **kw) if pictures else None
     scale = nice_scale(video_frames) if scale is None else scale
     tm["fields"] = time.perf_counter() - t0
     strip = video = None
