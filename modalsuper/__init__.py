@@ -21,7 +21,8 @@ where a new load, solver or output goes.
 __version__ = "0.1.0"
 
 from .conventions import COMPONENTS, MOTIONS, QUANTITIES
-from .geometry import Body, MeshError, bar, box_mesh, camel, horse, load_mesh, save, sphere
+from .geometry import (Body, MeshError, bar, box_mesh, camel, horse, load_mesh,
+                       merge_coincident_nodes, save, sphere)
 from .geometry.shapes import DEFAULT_INSERT_BOX
 from .fem import FEModel, Material, RigidInsert
 from .modal import ModalBasis, effective_mass, get_basis
@@ -32,7 +33,7 @@ from .contact import ContactResult, RigidWall, solve_contact
 from .floating import FloatingResponse, TorqueFreeRotation, floating_response
 from .response import DirectResult, ModalResponse, Observation, integrate, modal_response, observe
 from .sensors import Sensor, SensorSet, Signals, paper_sensors
-from .spectra import amplitude_spectrum, identify, line_spectrum
+from .spectra import amplitude_spectrum, identify, line_spectrum, rotating_line_spectrum
 from .conservation import balance
 from .workflows import Scene, run_scene
 
@@ -40,7 +41,7 @@ __all__ = [
     "__version__", "MOTIONS", "COMPONENTS", "QUANTITIES",
     # geometry
     "Body", "MeshError", "load_mesh", "save", "box_mesh", "horse", "camel", "sphere", "bar",
-    "DEFAULT_INSERT_BOX",
+    "DEFAULT_INSERT_BOX", "merge_coincident_nodes",
     # fem
     "Material", "FEModel", "RigidInsert",
     # modal
@@ -56,7 +57,7 @@ __all__ = [
     "modal_response", "observe", "ModalResponse", "Observation", "integrate", "DirectResult",
     # sensors, spectra, conservation
     "Sensor", "SensorSet", "Signals", "paper_sensors", "amplitude_spectrum", "line_spectrum",
-    "identify", "balance",
+    "identify", "rotating_line_spectrum", "balance",
     # workflows
     "Scene", "run_scene",
 ]
