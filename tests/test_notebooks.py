@@ -24,6 +24,7 @@ NOTEBOOKS = [
     "03_conservation_laws.ipynb",
     "04_sampling_leakage_aliasing.ipynb",
     "05_the_wall_as_a_contact.ipynb",
+    "06_tumbling.ipynb",
 ]
 
 
@@ -76,6 +77,25 @@ HEADLINES = {
          lambda h: abs(h["energy_ratio"] - 1) < 5e-3),
         ("the residual flexibility makes the contact step stable",
          lambda h: h["stability_with_R"] < 0.3 < 1.0 < h["stability_without_R"]),
+    ],
+    "06_tumbling.ipynb": [
+        ("tennis racket: the period grows by 4 ln(10) / sigma per decade of the perturbation, "
+         "the spin axis flipped at T/2", lambda h: h["period_step_rel"] < 1e-4
+         and h["flip_axis_y"] < -0.999),
+        ("Euler-Poinsot against DOP853 (rtol 1e-10) over two periods: 1e-6 rad; energy and |L| "
+         "to 1e-13", lambda h: max(h["orientation_err_rad"], h["omega_err"]) < 1e-6
+         and max(h["energy_drift"], h["L_drift"]) < 1e-13),
+        ("decoupled vs coupled bar: orientation gap within a factor 3 of err |Omega| t",
+         lambda h: h["angular_velocity_error"] < 1e-3
+         and 0.3 < h["orientation_over_estimate"] < 3.0),
+        ("sidebands f_1 +- f_rot found within a bin and labelled; no peak unexplained (11 "
+         "without the rotation on the coarse bar)", lambda h: h["n_sidebands_tip"] >= 2
+         and h["sideband_err_bins"] <= 1.0 and h["n_unexplained"] == 0
+         and h["unexplained_without_rotation"] >= 4),
+        ("tilted wall: >= 3 contacts, each flight's energy constant, momentum jumps by the "
+         "wall's impulse, energy within 1e-3 of the approach",
+         lambda h: h["n_contacts"] >= 3 and h["flight_energy_drift"] < 1e-10
+         and h["momentum_jump_err"] < 1e-6 and h["energy_ratio_max_dev"] < 1e-3),
     ],
 }
 
