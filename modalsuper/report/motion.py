@@ -270,6 +270,13 @@ def _draw_wall(ax, wall, ylim, shift=0.0):
     ax.plot([x, x], ylim, color="0.2", lw=1.5, zorder=1)
 
 
+def _surface(frames):
+    """(surface node indices, triangles in them): only these are drawn."""
+    tri = outward_triangles(frames.body)
+    nodes, local = np.unique(tri, return_inverse=True)
+    return nodes, local.reshape(tri.shape)
+
+
 def _speed_colors(frames):
     """(cmap, norm, speeds (n_points, n_t)) with one colour scale over all frames."""
     import matplotlib
@@ -321,8 +328,9 @@ def write_strip(frames: MotionFrames, path, *, scale=None, dpi=100) -> Path:
     FigureCanvasAgg(fig)
     W, H = fig.get_size_inches()
     cmap, norm, speed = _speed_colors(frames)
-    tri = outward_triangles(frames.body)
-    P = np.asarray(frames.body.points)
+    nodes, tri = _surface(frames)
+    P = np.asarray(frames.body.points)[nodes]
+    U, E, S = frames.displacement[nodes], frames.elastic[nodes], speed[nodes]
     left, bottom = 0.1 / W, 0.35 / H
     ax = fig.add_axes([left, bottom, k * w_panel / W, w_panel * aspect / H])
     ax.set_xlim(xlim[0], xlim[0] + pitch * (k - 1) + (xlim[1] - xlim[0]))
@@ -334,8 +342,8 @@ def write_strip(frames: MotionFrames, path, *, scale=None, dpi=100) -> Path:
     parts = []
     for i in range(k):
         _draw_wall(ax, frames.wall, ylim, shift=i * pitch)
-        X = P + frames.displacement[:, :, i] + (scale - 1.0) * frames.elastic[:, :, i]
-        parts.append(_project(tri, X, cmap(norm(speed[:, i])), shift=i * pitch))
+        X = P + U[:, :, i] + (scale - 1.0) * E[:, :, i]
+        parts.append(_project(tri, X, cmap(norm(S[:, i])), shift=i * pitch))
         ax.text(0.5 * (xlim[0] + xlim[1]) + i * pitch, ylim[1], f"t = {frames.t[i]:.3f} s",
                 ha="center", va="bottom", fontsize=9)
     _Painter(ax).set(parts)
@@ -397,16 +405,17 @@ def render_frames(frames: MotionFrames, *, scale=None):
     fig.text(0.01, 0.985, head, fontsize=8, va="top")
     label = fig.text(0.01, 0.93, "", fontsize=9, va="top")
     painter = _Painter(ax)
-    tri = outward_triangles(frames.body)
-    P = np.asarray(frames.body.points)
+    nodes, tri = _surface(frames)
+    P = np.asarray(frames.body.points)[nodes]
+    U, E, S = frames.displacement[nodes], frames.elastic[nodes], speed[nodes]
     # the static parts (wall, colour bar, title) drawn once and restored for every frame:
     # redrawing the colour bar's text was 3/4 of a frame's time
     canvas = fig.canvas
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     for i in range(frames.n_frames):
-        X = P + frames.displacement[:, :, i] + (scale - 1.0) * frames.elastic[:, :, i]
-        painter.set([_project(tri, X, cmap(norm(speed[:, i])))])
+        X = P + U[:, :, i] + (scale - 1.0) * E[:, :, i]
+        painter.set([_project(tri, X, cmap(norm(S[:, i])))])
         label.set_text(f"t = {frames.t[i]:.3f} s")
         canvas.restore_region(background)
         ax.draw_artist(painter.artist)
