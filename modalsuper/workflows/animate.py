@@ -363,7 +363,7 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
     dict
         ``strip``, ``video`` (None without `pictures`), ``pvd`` (paths relative
         to `out_dir`), ``scale``,
-        ``n_frames``, ``fps``, ``t_first``, ``t_last`` (s), ``timings_s``
+        ``n_frames``, ``fps``, ``t_first``, ``t_last`` (s), ``n_periods``, ``timings_s``
         (``fields``, ``strip``, ``video``, ``series``).
     """
     out = Path(out_dir)
@@ -402,7 +402,7 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
 
     return dict(strip=rel(strip), video=rel(video), pvd=rel(pvd), scale=float(scale),
                 n_frames=int(t.size), fps=float(fps), t_first=float(t[0]), t_last=float(t[-1]),
-                timings_s=tm)
+                n_periods=float(n_periods), timings_s=tm)
 
 
 def check_animate_source(path) -> Path:

@@ -120,7 +120,7 @@ summary.json
     or ``.gif`` without an encoder), ``pvd`` (``<variant>_motion.pvd``, one
     VTU per frame in ``<variant>_motion/``), ``scale`` (the elastic
     exaggeration drawn; rigid motion true to scale), ``n_frames``, ``fps``,
-    ``t_first``, ``t_last`` (s), ``mode`` (``number``, ``freq_hz``: the lowest
+    ``t_first``, ``t_last`` (s), ``n_periods``, ``mode`` (``number``, ``freq_hz``: the lowest
     excited mode, whose period sets the frames), ``timings_s``; ``note``
     when something was not written. ``timings_s.write_motion`` is its time.
 
