@@ -201,7 +201,8 @@ def demo_markdown(summary, tables=None) -> str:
             L += ["### Motion", "", f"The body from the closed form at {mo['n_frames']} frame "
                   f"times, {mo['t_first']:.3g} s to {mo['t_last']:.3g} s (approach, contact, "
                   f"{mo.get('n_periods', 3):g} periods of mode {mo['mode']['number']}, "
-                  f"{mo['mode']['freq_hz']:.4g} Hz): elastic deformation x {mo['scale']:g}, rigid motion true to scale, "
+                  f"{mo['mode']['freq_hz']:.4g} Hz): elastic deformation x {mo['scale']:g}, "
+                  "rigid motion true to scale, "
                   f"colour: speed. ParaView: `{mo['pvd']}` (Warp By Vector on `displacement`, "
                   "scale 1).", ""]
             L += [f"![{Path(x).name}]({x})" for x in (mo.get("strip"), mo.get("video")) if x]
