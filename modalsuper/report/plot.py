@@ -12,14 +12,25 @@ and 8–25) and returns a `matplotlib.figure.Figure`:
   number, the paper's Table 2 as a figure.
 - `plot_conservation`: energy, linear and angular momentum against time in
   stacked panels, the pulse interval shaded.
-- `save_figure`: PNG or SVG by suffix.
+- `save_figure`: PNG or SVG by suffix; `save_figures`: many figures at once,
+  reusing one figure per kind (``fig=``) where the builder supports it.
 
 matplotlib is optional (extra ``plot``) and is imported only inside these
 functions: importing this module does not import it. Figures are built as
 `matplotlib.figure.Figure` objects with an Agg canvas, not through
 `matplotlib.pyplot`, so no global figure state or display is involved.
 Pass ``ax=`` to draw into an existing axes instead (a sequence of axes for
-`plot_conservation`).
+`plot_conservation`). `plot_signal_overview` and `plot_spectrum_overview` take
+``fig=``, a figure they returned before, and draw into it again (its axes and
+ticks are reused: building them is a good part of a figure's cost).
+
+Speed: a demo writes some thirty figures, so the costs that do not show on
+one figure add up. Figures skip pyplot and any layout engine (fixed margins),
+titles sit at a fixed height (matplotlib otherwise searches for overlapping
+tick labels at every draw), long records are drawn as a min/max envelope of
+about two bins per pixel column, the envelope's bands are split into a few
+polygons (Agg draws a single large polygon through its slow marker path), and
+PNGs are written with zlib level `PNG_COMPRESS_LEVEL`.
 
 Examples
 --------
@@ -60,6 +71,8 @@ __all__ = [
     "plot_spectrum_overview",
     "group_labels",
     "save_figure",
+    "save_figures",
+    "PNG_COMPRESS_LEVEL",
 ]
 
 #: The paper's colours of the x, y and z components.
@@ -68,10 +81,18 @@ COMPONENT_COLORS = {"x": "green", "y": "red", "z": "blue"}
 #: Figure suffixes `save_figure` writes, and their matplotlib format names.
 _FORMATS = {".png": "png", ".svg": "svg"}
 
+#: zlib level of the PNGs: 3 encodes a demo figure in about half the time of
+#: the default 6 for files about 4 % larger (measured on the demo's figures).
+PNG_COMPRESS_LEVEL = 3
+
+#: Bins per envelope polygon: Agg draws a collection of one path as a marker,
+#: which for a band of 1500 bins cost more than the rest of the panel.
+_BAND_CHUNK = 500
+
 
 # -- helpers ----------------------------------------------------------------------
-def _figure(figsize, n_rows=1):
-    """A new Agg-backed figure with `n_rows` stacked axes and fixed margins.
+def _figure(figsize, n_rows=1, kind=""):
+    """A new Agg-backed figure with `n_rows` stacked axes and fixed margins, labelled `kind`.
 
     Fixed margins instead of matplotlib's constrained layout: the layout
     engine took 0.12 s of the 0.3 s a two-panel figure costs to save, which
@@ -82,12 +103,62 @@ def _figure(figsize, n_rows=1):
 
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
+    fig.set_label(kind)
     w, h = figsize
     axes_h = (h - 0.95 - 0.75 * (n_rows - 1)) / n_rows     # inches per panel
     fig.subplots_adjust(left=1.0 / w, right=1 - 0.2 / w, bottom=0.55 / h, top=1 - 0.4 / h,
                         hspace=0.75 / axes_h)
     axes = fig.subplots(n_rows, 1, squeeze=False)[:, 0]
     return fig, list(axes)
+
+
+def _reused(fig, kind, n_axes):
+    """`fig` (made by the builder `kind`) with its axes emptied for drawing again.
+
+    Lines, collections, patches, texts, legends and titles go; the axes, their
+    ticks and formatters stay; the data limits restart from the next artist
+    (the builders set every limit they fix again), so the result is the
+    figure a new call draws.
+    """
+    from matplotlib.figure import Figure
+
+    if not isinstance(fig, Figure) or fig.get_label() != kind or len(fig.axes) != n_axes:
+        raise InputTypeError(f"fig must be None or a figure returned by {kind}, "
+                             f"got {type(fig).__name__}"
+                             + (f" labelled {fig.get_label()!r}" if isinstance(fig, Figure)
+                                else ""))
+    for ax in fig.axes:
+        for artist in (*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images):
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        for loc in ("center", "left", "right"):
+            ax.set_title("", loc=loc)
+        ax.ignore_existing_data_limits = True
+    return fig, list(fig.axes)
+
+
+def _title(ax, text):
+    """Title at the fixed height 1.0 (no tick labels above the axes in these figures)."""
+    ax.set_title(text, y=1.0)
+
+
+def _bands(ax, tb, lo, hi):
+    """The envelope `lo`..`hi` (3, n) per component, one PolyCollection each."""
+    from matplotlib.collections import PolyCollection
+
+    n = tb.size
+    starts = list(range(0, max(n - 1, 1), _BAND_CHUNK))
+    for c, low, high in zip(COMPONENTS, lo, hi):
+        polys = []
+        for i in starts:
+            sl = slice(i, min(i + _BAND_CHUNK + 1, n))     # chunks share their edge bin
+            polys.append(np.concatenate([np.column_stack([tb[sl], low[sl]]),
+                                         np.column_stack([tb[sl][::-1], high[sl][::-1]])]))
+        band = PolyCollection(polys, facecolors=COMPONENT_COLORS[c], alpha=0.45,
+                              linewidths=0, label=c)
+        ax.add_collection(band)
+    ax.autoscale_view()
 
 
 def _new_axes(ax, figsize):
@@ -177,7 +248,7 @@ def plot_signals(signals: Signals, name: str, *, ax=None):
     _components(ax, signals.t, signals[name])
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{signals.quantity} ({signals.units})")
-    ax.set_title(f"sensor {name}: {signals.quantity}")
+    _title(ax, f"sensor {name}: {signals.quantity}")
     ax.legend(loc="upper right", title="component")
     ax.grid(True, alpha=0.3)
     return fig
@@ -220,7 +291,7 @@ def envelope(t, y, n_bins):
 
 
 def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_bins=1500,
-                         detail=None):
+                         detail=None, fig=None):
     """One sensor: the first `t_detail` seconds in full, the whole record as an envelope.
 
     Parameters
@@ -238,12 +309,27 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
     detail : Signals, optional
         The same sensors sampled finer over the detailed window (the closed
         form evaluates any times); default `signals` itself.
+    fig : matplotlib.figure.Figure, optional
+        A figure an earlier call returned: it is emptied and drawn again
+        (same picture as a new figure, without building its axes and ticks
+        again; for writing many sensors). Default a new figure.
 
     Returns
     -------
     matplotlib.figure.Figure
         Two panels: the detail (lines x green, y red, z blue) and the record's
-        min/max envelope per component (filled bands).
+        min/max envelope per component (filled bands, one PolyCollection per
+        component).
+
+    Raises
+    ------
+    TypeError
+        `signals` is not a `Signals`, or `fig` is not a figure of this
+        function.
+    KeyError
+        `name` is not a sensor of `signals`.
+    ValueError
+        `t_detail` is not after the first sample.
 
     Examples
     --------
@@ -265,14 +351,14 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
     if not t_detail > signals.t[0]:
         raise InputError(f"t_detail must be after the first sample {signals.t[0]!r} s, "
                          f"got {t_detail!r}")
-    fig, (a1, a2) = _figure((7.5, 5.0), 2)
+    kind = "plot_signal_overview"
+    fig, (a1, a2) = _figure((7.5, 5.0), 2, kind) if fig is None else _reused(fig, kind, 2)
     y = signals[name]
     d = signals if detail is None else detail
     k = int(np.searchsorted(d.t, t_detail, side="right"))
     _components(a1, d.t[:k], d[name][:, :k])
     tb, lo, hi = envelope(signals.t, y, n_bins)
-    for c, l, h in zip(COMPONENTS, lo, hi):
-        a2.fill_between(tb, l, h, color=COMPONENT_COLORS[c], alpha=0.45, linewidth=0, label=c)
+    _bands(a2, tb, lo, hi)
     for ax in (a1, a2):
         for t0, t1 in shade:
             ax.axvspan(t0, t1, color="0.85", zorder=0)
@@ -281,7 +367,7 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
     a1.set_xlim(signals.t[0], t_detail)
     a1.set_xlabel(f"time (s), first {t_detail:.3g} s")
     a2.set_xlabel("time (s), whole record (min/max envelope)")
-    a1.set_title(f"sensor {name}: {signals.quantity}" + (" (contact shaded)" if shade else ""))
+    _title(a1, f"sensor {name}: {signals.quantity}" + (" (contact shaded)" if shade else ""))
     a1.legend(loc="upper right", title="component", fontsize="small")
     return fig
 
@@ -468,7 +554,7 @@ def plot_spectrum(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None, title
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(f"amplitude ({units})")
     if title is not None:
-        ax.set_title(str(title))
+        _title(ax, str(title))
     ax.legend(loc="upper right")
     ax.grid(True, alpha=0.3)
     return fig
@@ -518,7 +604,7 @@ def plot_frequency_table(freq_hz, *, n=100, ax=None):
             color="black")
     ax.set_xlabel("elastic mode number")
     ax.set_ylabel("frequency (Hz)")
-    ax.set_title(f"first {k} elastic frequencies")
+    _title(ax, f"first {k} elastic frequencies")
     ax.set_xlim(0, k + 1)
     ax.grid(True, alpha=0.3)
     return fig
@@ -620,7 +706,7 @@ def plot_conservation(t, energy, momentum, angular_momentum=None, *, pulse=None,
 
 # -- saving -----------------------------------------------------------------------
 def plot_spectrum_overview(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=None,
-                           f_zoom=None, title=None, units="m/s", label_gap=0.025):
+                           f_zoom=None, title=None, units="m/s", label_gap=0.025, fig=None):
     """Full and zoomed low-frequency spectrum, one label per cluster of peaks.
 
     Parameters
@@ -635,11 +721,21 @@ def plot_spectrum_overview(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=No
     title : str, optional
     label_gap : float, optional
         Peaks closer than this fraction of each panel's range share a label.
+    fig : matplotlib.figure.Figure, optional
+        A figure an earlier call returned: emptied and drawn again (as
+        `plot_signal_overview`). Default a new figure.
 
     Returns
     -------
     matplotlib.figure.Figure
         Two panels, each as `plot_spectrum` draws it.
+
+    Raises
+    ------
+    TypeError
+        `fig` is not a figure of this function.
+    ValueError
+        As `plot_spectrum`.
 
     Examples
     --------
@@ -653,7 +749,8 @@ def plot_spectrum_overview(freq, amp, *, peaks_hz=(), matched_modes=(), f_max=No
     freq = np.asarray(freq, dtype=np.float64)
     f_full = float(freq[-1]) if f_max is None else float(f_max)
     f_zoom = 0.25 * f_full if f_zoom is None else float(f_zoom)
-    fig, (a1, a2) = _figure((7.5, 6.0), 2)
+    kind = "plot_spectrum_overview"
+    fig, (a1, a2) = _figure((7.5, 6.0), 2, kind) if fig is None else _reused(fig, kind, 2)
     for ax, fm, sub_title in ((a1, f_full, title), (a2, f_zoom, "low frequencies")):
         plot_spectrum(freq, amp, peaks_hz=peaks_hz, matched_modes=matched_modes, f_max=fm,
                       title=sub_title, units=units, ax=ax, label_gap=label_gap)
@@ -710,7 +807,7 @@ def plot_contact(t, force, t_energy, energies, *, title=None):
     a2.set_xlabel("t (s)")
     a2.legend(loc="best", fontsize="small")
     if title:
-        a1.set_title(title)
+        _title(a1, title)
     return fig
 
 
@@ -753,5 +850,73 @@ def save_figure(fig, path, *, dpi=100) -> Path:
 
         FigureCanvasAgg(fig)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, format=fmt)
+    extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
+    fig.savefig(path, dpi=dpi, format=fmt, **extra)
     return path
+
+
+def save_figures(tasks, directory, *, reuse=True, on_error="raise", dpi=100):
+    """Build and write many figures, reusing one figure per builder that takes ``fig=``.
+
+    Parameters
+    ----------
+    tasks : iterable of (str, callable, tuple, dict)
+        Per figure: the file name (``.png`` or ``.svg``), the builder (a
+        ``plot_*`` function of this module or any callable returning a
+        Figure), its positional and its keyword arguments.
+    directory : str or os.PathLike
+        Where the files go (created when missing).
+    reuse : bool, optional
+        Pass the previous figure of the same builder as ``fig=`` to builders
+        that accept it (`plot_signal_overview`, `plot_spectrum_overview`):
+        the same pictures, without building axes and ticks for every one.
+    on_error : {"raise", "collect"}, optional
+        ``"collect"``: a figure that fails is skipped and its error returned
+        (one line each), the others are still written.
+    dpi : int, optional
+        As `save_figure`.
+
+    Returns
+    -------
+    written : list of str
+        The file names written, in task order.
+    errors : list of str
+        ``"name: ExceptionType: message"`` per failed figure (``"collect"``).
+
+    Raises
+    ------
+    ValueError
+        `on_error` is neither ``"raise"`` nor ``"collect"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from modalsuper.report.plot import plot_frequency_table, save_figures
+    >>> tasks = [(f"f{n}.png", plot_frequency_table, ([1.0, 2.0, 3.0],), dict(n=n))
+    ...          for n in (2, 3)]
+    >>> save_figures(tasks, tempfile.mkdtemp())
+    (['f2.png', 'f3.png'], [])
+    """
+    import inspect
+
+    if on_error not in ("raise", "collect"):
+        raise InputError(f'on_error must be "raise" or "collect", got {on_error!r}')
+    directory = Path(directory)
+    written, errors, last = [], [], {}
+    for name, build, args, kwargs in tasks:
+        kwargs = dict(kwargs)
+        takes_fig = reuse and "fig" in inspect.signature(build).parameters
+        if takes_fig and build in last:
+            kwargs.setdefault("fig", last.pop(build))
+        try:
+            fig = build(*args, **kwargs)
+            save_figure(fig, directory / name, dpi=dpi)
+        except Exception as exc:  # noqa: BLE001 - collected on request, else re-raised
+            if on_error == "raise":
+                raise
+            errors.append(f"{name}: {type(exc).__name__}: {exc}")
+            continue
+        if takes_fig:
+            last[build] = fig
+        written.append(name)
+    return written, errors
