@@ -145,3 +145,23 @@ def test_bad_inputs(box, kwargs, error, match):
 def test_motion_type(motion):
     assert isinstance(motion, TumblingMotion)
     assert motion.contact_intervals[0][0] == pytest.approx(0.1, rel=1e-2)  # 0.01 m at 0.1 m/s
+
+
+def test_rigid_state_at_any_time_matches_the_flights_and_is_continuous(box, motion):
+    seg = motion.segments[1]
+    t_fly = np.linspace(seg.t_floating, seg.t_end, 7, endpoint=False)
+    c, R, W = motion.rigid(t_fly)
+    R2, W2 = motion.orientation(t_fly)
+    assert np.allclose(c, motion.com(t_fly), rtol=0, atol=1e-14)
+    assert np.allclose(R, R2, atol=1e-14) and np.allclose(W, W2, atol=1e-14)
+    # across the hand-over from the contact's linear theory to the flight: continuous to
+    # the linearisation error (theta^2)
+    eps = 1e-9
+    c, R, W = motion.rigid([seg.t_floating - eps, seg.t_floating + eps])
+    theta = float(np.linalg.norm(seg.floating.theta_start))
+    assert np.abs(R[1] - R[0]).max() <= theta**2 + 1e-6
+    assert np.linalg.norm(c[1] - c[0]) <= theta**2 * 1.0 + 1e-6
+    # at the start of a contact (the frame change) the state is continuous too
+    c, R, W = motion.rigid([seg.t0 - eps, seg.t0 + eps])
+    assert np.abs(R[1] - R[0]).max() < 1e-6 and np.linalg.norm(c[1] - c[0]) < 1e-6
+    assert np.linalg.norm(W[1] - W[0]) < 1e-6

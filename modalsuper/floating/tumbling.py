@@ -63,7 +63,8 @@ from ..sensors import SensorSet, Signals
 from ..tolerances import HANDOVER_RTOL
 from ..validation import real_number
 from .recontact import WallReturn, wall_return
-from .response import FLOATING_QUANTITIES, FloatingResponse, floating_response
+from .response import (FLOATING_QUANTITIES, FloatingResponse, floating_response,
+                       rotation_from_vector)
 
 __all__ = ["TumblingSegment", "TumblingMotion", "tumbling_motion"]
 
@@ -253,6 +254,50 @@ class TumblingMotion:
             R[i] = np.einsum("ij,tjk->tik", seg.rotation, Rl)
             W[i] = Wl @ seg.rotation.T
         return R, W
+
+    def rigid(self, t):
+        """Centre of mass, orientation and angular velocity at any times of the record.
+
+        On the flights exact (the floating frame); during a contact from the
+        linear theory of its segment (the H0 coordinates: centre-of-mass
+        displacement, rotation ``exp([theta]x)``, angular velocity), composed
+        with the segment's frame.
+
+        Returns
+        -------
+        com : ndarray, shape (n_t, 3)
+            m.
+        rotation : ndarray, shape (n_t, 3, 3)
+            Reference-to-current rotation about the centre of mass.
+        omega : ndarray, shape (n_t, 3)
+            Inertial angular velocity, rad/s.
+        """
+        t = self._times(t)
+        c, R, W = np.empty((t.size, 3)), np.empty((t.size, 3, 3)), np.empty((t.size, 3))
+        model, basis = self._model, self._basis
+        T6 = model.rigid_modes()
+        MT6 = model.M @ T6
+        P = np.linalg.lstsq(T6.T @ MT6, MT6.T @ basis.phi0, rcond=None)[0]  # phi0 q = T6 P q
+        Xc = np.asarray(model.center_of_mass, dtype=np.float64)
+        for seg, i_c, i_f in self._pieces(t):
+            if i_c.size:
+                r = modal_response(basis, seg.contact.load, t[i_c] - seg.t0,
+                                   q_init=seg.contact.q_init, qd_init=seg.contact.qd_init,
+                                   derivatives=(0, 1))
+                n_r = basis.phi0.shape[1]
+                disp = P @ np.asarray(r.q)[:n_r]
+                vel = P @ np.asarray(r.qd)[:n_r]
+                c[i_c] = (Xc + disp[:3].T) @ seg.rotation.T + seg.shift
+                R[i_c] = np.einsum("ij,tjk->tik", seg.rotation,
+                                   np.array([rotation_from_vector(th) for th in disp[3:].T]))
+                W[i_c] = vel[3:].T @ seg.rotation.T
+            if i_f.size:
+                tau = _local(seg, t[i_f])
+                c[i_f] = seg.floating.com(tau) @ seg.rotation.T + seg.shift
+                Rl, Wl = seg.floating.rotation.at(tau - seg.floating.t_start)
+                R[i_f] = np.einsum("ij,tjk->tik", seg.rotation, Rl)
+                W[i_f] = Wl @ seg.rotation.T
+        return c, R, W
 
     def momentum(self, t):
         """Linear momentum on the flights, (n_t, 3), N s."""
