@@ -80,7 +80,8 @@ class WallReturn:
     t_end : float
         End of the search, s.
     min_gap : float
-        Smallest gap over the search, m (0 to the tolerance at a return).
+        Smallest gap over the search, m (0 to the tolerance at a return; far from
+        the wall, where the search needs only a bound, the gap of the rigid motion).
     tolerance : float
         The touch tolerance, m (`tolerances.RETURN_GAP_RTOL` times the body's size).
     n_evaluations : int
@@ -134,19 +135,33 @@ class _Gaps:
         self.V = float(np.linalg.norm(fr.com_velocity)) + om * rho + float(Ud.max())
         self.A = (om * L / i_min) * rho + om * om * rho + 2.0 * om * float(Ud.max()) \
             + float(Udd.max())
+        #: the rigid part of the gaps, g_r = n . (c + R r): |g_r''| <= A_rigid; and the bound
+        #: |g_i - g_r,i| <= U_i of the elastic part (free vibration: constant amplitudes)
+        r_max = float(np.linalg.norm(self.r, axis=1).max())
+        self.A_rigid = (om * L / i_min + om * om) * r_max
+        self.U = U
         self.count = 0
 
-    def __call__(self, t):
-        """(g, g') of every boundary node at time t, m and m/s."""
+    def rigid(self, t):
+        """(g_r, g_r') of every boundary node at time t: the gaps without the vibration."""
+        fr = self.fr
+        R, Om = fr.rotation.at([t - fr.t_start])
+        Rr = self.r @ R[0].T
+        g = (Rr + fr.com([t])[0]) @ self.n - self.d
+        return g, (np.cross(Om[0], Rr) + fr.com_velocity) @ self.n
+
+    def __call__(self, t, live=slice(None)):
+        """(g, g') of the boundary nodes `live` (default all) at time t, m and m/s."""
         fr, w = self.fr, self.w
         tau = t - fr.t_start
         c, s = np.cos(w * tau), np.sin(w * tau)
         q = fr.q_start * c + np.divide(fr.qd_start * s, w, out=fr.qd_start * tau, where=w > 0)
         qd = fr.qd_start * c - fr.q_start * w * s
         R, Om = fr.rotation.at([tau])
-        Ry = (self.r + self.Phi @ q) @ R[0].T
+        Phi = self.Phi[live]
+        Ry = (self.r[live] + Phi @ q) @ R[0].T
         g = (Ry + fr.com([t])[0]) @ self.n - self.d
-        gd = (np.cross(Om[0], Ry) + (self.Phi @ qd) @ R[0].T + fr.com_velocity) @ self.n
+        gd = (np.cross(Om[0], Ry) + (Phi @ qd) @ R[0].T + fr.com_velocity) @ self.n
         self.count += 1
         return g, gd
 
@@ -232,25 +247,48 @@ def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
     t_prev = fr.t_start
 
     # Before the lift-off (every gap above tol) only a penetration beyond -tol is a return;
-    # after it a gap at tol is. Each step is safe by the second-order bound |g''| <= A.
+    # after it a gap at tol is. Each step is safe by second-order bounds: for the nodes whose
+    # rigid gap minus their vibration amplitude (a lower bound of the gap) stays clear, by the
+    # rigid part's |g_r''| <= A_rigid; for the nodes near the wall ("live"), exactly, by
+    # |g''| <= A.
     t, t_lift, g_min = fr.t_start, None, np.inf
+    margin = 4.0 * float(gaps.U.max()) + tol
     while gaps.count <= RETURN_MAX_STEPS:
-        g, gd = gaps(t)
         level = tol if t_lift is not None else -tol - allowance
-        i = int(np.argmin(g))
-        g_min = min(g_min, float(g[i])) if t_lift is not None else g_min
-        if g[i] <= level:
-            b, i_b = ((t, i) if t == t_prev else
-                      _first_below(gaps, t_prev, t, level, tol / V, i))
-            return WallReturn(b, int(nb[i_b]), fr.t_start if t_lift is None else t_lift, t_end,
-                              float(g[i]) if t_lift is None else g_min, tol, gaps.count)
-        if t_lift is None and g[i] > tol:
-            t_lift, g_min = t, float(g[i])
-            continue
+        if t_lift is None:
+            g, gd = gaps(t)
+            i = int(np.argmin(g))
+            if g[i] <= level:
+                b, i_b = ((t, i) if t == t_prev else
+                          _first_below(gaps, t_prev, t, level, tol / V, i))
+                return WallReturn(b, int(nb[i_b]), fr.t_start, t_end, float(g[i]), tol,
+                                  gaps.count)
+            if g[i] > tol:
+                t_lift, g_min = t, float(g[i])
+                continue
+            step = _safe_step(g, gd, level, A)
+        else:
+            gr, gdr = gaps.rigid(t)
+            lb = gr - gaps.U
+            live = np.flatnonzero(lb <= level + margin)
+            step = np.inf
+            g_min = min(g_min, float(gr.min()))
+            if live.size:
+                g, gd = gaps(t, live)
+                i = int(np.argmin(g))
+                g_min = min(g_min, float(g[i]))
+                if g[i] <= level:
+                    b, i_b = _first_below(gaps, t_prev, t, level, tol / V, int(live[i]))
+                    return WallReturn(b, int(nb[i_b]), t_lift, t_end, g_min, tol, gaps.count)
+                step = _safe_step(g, gd, level, A)
+            clear = np.ones(lb.size, dtype=bool)
+            clear[live] = False
+            if clear.any():
+                step = min(step, _safe_step(lb[clear], gdr[clear], level, gaps.A_rigid))
         if t >= t_end:
             return WallReturn(None, None, t_end if t_lift is None else t_lift, t_end,
-                              float(g[i]) if t_lift is None else g_min, tol, gaps.count)
-        step = max(_safe_step(g, gd, level, A), tol / V)
+                              g_min, tol, gaps.count)
+        step = max(step, tol / V)
         t_prev, t = t, min(t + step, t_end)
     raise InputError(f"wall_return needed more than {RETURN_MAX_STEPS} gap evaluations up to "
                      f"t = {t:.6g} s of t_end = {t_end:.6g} s (smallest gap {g_min:.3g} m, "
