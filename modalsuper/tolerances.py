@@ -368,3 +368,10 @@ ROUNDING_SAFETY = 4.0
 #: frame at the hand-over by more than this (position relative to the body's
 #: size, or energy relative) is reported in the notes and logged as a warning.
 HANDOVER_RTOL = 1e-3
+
+#: `workflows.motion.load_then_floating(frame="floating")`: a body whose rigid rotation moves
+#: its farthest node at most this fraction of the fastest node's speed at the end of the load
+#: does not rotate (an axial pulse through the centre of mass: the spin is rounding). It keeps
+#: the decoupled floating frame (the linear theory's rigid motion to rounding); the automatic
+#: switch's estimate is relative to a vanishing angular momentum there.
+FLOATING_SPIN_RTOL = 1e-9

@@ -14,17 +14,25 @@ Layouts::
     <group>/contact/episodes (n_episodes, 3): t_start (s), t_end (s), impulse (N s)
     <group>/contact attrs: energy_before, energy_after, work (J), max_penetration (m),
                            rebound_velocity (3,) m/s, stability, dt (s), n_modes_contact
+    <group>/rigid/com        (3, n_t) m, centre of mass
+    <group>/rigid/rotation   (3, 3, n_t): R maps reference vectors relative to the centre
+                             of mass to current ones (``rotation[:, :, j]`` at time j)
+    <group>/rigid/omega      (3, n_t) rad/s, angular velocity in the inertial frame
+    <group>/rigid attrs: angular_momentum (3,) N m s about the centre of mass after the
+                         last load or contact, coupling (JSON: the floating frame's
+                         estimates), frame (the model used), note (the motion's note)
 """
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 
 from ..cache import atomic_path
 
-__all__ = ["write_h5", "write_signals", "write_contact", "jsonable"]
+__all__ = ["write_h5", "write_signals", "write_contact", "write_rigid", "jsonable"]
 
 
 def jsonable(x):
@@ -110,3 +118,23 @@ def write_contact(group, contact) -> None:
     g.attrs["stability"] = contact.stability
     g.attrs["dt"] = contact.dt
     g.attrs["n_modes_contact"] = contact.n_modes_contact
+
+
+def write_rigid(group, rigid) -> None:
+    """Write a rigid-motion record under ``group["rigid"]`` (module docstring).
+
+    Parameters
+    ----------
+    group : h5py.Group or h5py.File
+    rigid : dict
+        ``com`` (3, n_t), ``rotation`` (3, 3, n_t), ``omega`` (3, n_t),
+        ``angular_momentum`` (3,), ``coupling`` (dict), ``frame`` (str),
+        ``note`` (str), as `modalsuper.workflows.motion.rigid_record` makes it.
+    """
+    g = group.create_group("rigid")
+    for key in ("com", "rotation", "omega"):
+        g.create_dataset(key, data=np.asarray(rigid[key], dtype=np.float64))
+    g.attrs["angular_momentum"] = np.asarray(rigid["angular_momentum"], dtype=np.float64)
+    g.attrs["coupling"] = json.dumps(jsonable(rigid["coupling"]))
+    g.attrs["frame"] = str(rigid["frame"])
+    g.attrs["note"] = str(rigid["note"])

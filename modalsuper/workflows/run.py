@@ -13,6 +13,18 @@ J of the force, initial modal velocity v_i and displacement q_i:
 ``a_i = ||C phi_i|| (|p_i| J + |v_i| + omega_i |q_i|) omega_i^k`` with
 k = -1, 0, 1 for displacement, velocity, acceleration (the peak of a short
 pulse's response and of the free response).
+
+The body's motion (``[motion] frame``, `modalsuper.workflows.scene`): a free
+body (all six rigid motions in H0, no ``[body.insert]``) moves in the floating
+frame by default, "linear" keeps the linear theory throughout (a rigid
+rotation as the infinitesimal field theta x r; the only choice for a
+constrained body). In the floating frame a wall scene is a tumbling body
+(`modalsuper.floating.tumbling_motion`: every return to the wall resolved as a
+new contact up to the end of the record; it uses every mode of the basis, no
+skip rule or ``f_cut``), a force or pulse scene the linear response up to the
+end of the load and the floating frame after it
+(`modalsuper.workflows.motion.load_then_floating`, with the modes the skip rule
+keeps). The sensors record inertial quantities, the finite rotation included.
 """
 
 from __future__ import annotations
@@ -24,13 +36,13 @@ import logging
 import math
 import shutil
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..conventions import QUANTITY_CODES
-from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
+from ..report.hdf5 import jsonable, write_contact, write_h5, write_rigid, write_signals
 from ..response.truncation import absolute_impulse, effective_force, truncation_report
 from .. import loads, tolerances as tol
 from ..contact import RigidWall, solve_contact
@@ -46,6 +58,8 @@ from ..modal.cache import get_basis
 from ..report.output import MANIFEST, RunOutput, check_run_output
 from ..response.modal import modal_response, observe
 from ..sensors import Sensor, SensorSet
+from ..floating.tumbling import tumbling_motion
+from .motion import linear_rigid_record, load_end, load_then_floating, rigid_record
 from .scene import SceneError
 
 __all__ = ["run_scene", "RunResult", "write_results", "check_run", "check_body", "output_names"]
@@ -75,9 +89,16 @@ class RunResult:
     info : dict
         Solver and response information.
     contact : ContactResult or None
-        The collision, for ``[load] kind = "wall"``.
+        The collision, for ``[load] kind = "wall"`` (the first one of a tumbling body).
     scene : Scene or None
         The scene that was run (its text goes into the run manifest).
+    frame : str
+        ``[motion] frame`` as resolved: "floating", "floating-coupled" or "linear".
+    motion : LoadThenFloating, TumblingMotion or None
+        The floating-frame motion the signals are views of (None for "linear").
+    rigid : dict or None
+        The ``/rigid`` record (`modalsuper.workflows.motion.rigid_record`); None
+        for a constrained body.
     """
 
     signals: dict
@@ -89,6 +110,9 @@ class RunResult:
     info: dict = field(default_factory=dict)
     contact: object = None
     scene: object = None
+    frame: str = "linear"
+    motion: object = None
+    rigid: object = None
 
 
 def _build_body(spec):
@@ -228,13 +252,50 @@ def check_body(scene, body, *, available="auto"):
     return sset
 
 
+def _wall(spec):
+    """The `RigidWall` of a ``[load] kind = "wall"`` table."""
+    kw = {k: spec[k] for k in ("normal", "gap", "candidates", "dt", "n_modes_contact")
+          if k in spec}
+    return RigidWall(speed=spec["speed"], **kw)
+
+
+def resolve_frame(scene, basis, model) -> str:
+    """``[motion] frame`` of `scene` for this body: the scene's, or its default.
+
+    The default is "floating" for a free body (all six rigid motions in H0 and
+    no constraint), "linear" otherwise.
+
+    Parameters
+    ----------
+    scene : Scene
+    basis : ModalBasis
+    model : FEModel
+
+    Returns
+    -------
+    str
+        One of `modalsuper.workflows.scene.MOTION_FRAMES`.
+
+    Raises
+    ------
+    SceneError
+        A floating frame asked for a body that is not free.
+    """
+    free = basis.n_rigid == 6 and model.constraint is None
+    frame = scene.motion.get("frame", "floating" if free else "linear")
+    if frame != "linear" and not free:
+        raise SceneError(f"[motion] frame = {frame!r} needs a free body (six rigid motions in "
+                         f"H0), but this one has n_rigid = {basis.n_rigid}"
+                         f"{' and a constraint' if model.constraint is not None else ''}; "
+                         "use frame = \"linear\"")
+    return frame
+
+
 def _build_load(spec, model, basis, t_end):
     """(load, v0, contact): the load, the initial velocity and the ContactResult (or None)."""
 
     if spec["kind"] == "wall":
-        kw = {k: spec[k] for k in ("normal", "gap", "candidates", "dt", "n_modes_contact")
-              if k in spec}
-        contact = solve_contact(basis, RigidWall(speed=spec["speed"], **kw), model, t_end=t_end)
+        contact = solve_contact(basis, _wall(spec), model, t_end=t_end)
         return contact.load, contact.v0, contact
     if spec["kind"] == "pulse":
         kw = {k: spec[k] for k in ("restitution", "duration", "shape", "patch") if k in spec}
@@ -300,9 +361,19 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
                       cache=cache, cache_dir=cache_dir, progress=say)
     timings["modes"] = time.perf_counter() - t0
 
+    frame = resolve_frame(scene, basis, model)
+    floating = frame != "linear"
     t0 = time.perf_counter()
     t_rec = float(np.max(scene.time["times"])) if "times" in scene.time else scene.time["t_end"]
-    load, v0, contact = _build_load(scene.load, model, basis, t_rec)
+    motion = None
+    if floating and scene.load["kind"] == "wall":
+        say("the tumbling body: contact, flights in the floating frame, every return to the wall")
+        motion = tumbling_motion(basis, model, _wall(scene.load), t_end=t_rec, cache=cache,
+                                 cache_dir=cache_dir)
+        contact = motion.segments[0].contact
+        load, v0 = contact.load, contact.v0
+    else:
+        load, v0, contact = _build_load(scene.load, model, basis, t_rec)
     timings["load"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     sensors = list(sset_all.sensors)
@@ -326,27 +397,54 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     big = est[keep].max() if keep.any() else 0.0
     negligible = keep & (est <= skip_rtol * big)
     keep &= ~negligible
+    if motion is not None:  # the tumbling body: contacts and flights share the whole basis
+        if not keep.all():
+            log.warning("[modes] f_cut and skip_rtol do not apply to a tumbling body (%d modes "
+                        "kept of %d): its contacts and flights use every mode of the basis",
+                        int(keep.sum()), basis.n_modes)
+        keep[:], negligible[:], n_cut = True, False, 0
     modes_used = basis.mode_numbers[keep]
     timings["plan"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
+    if "times" in scene.time:
+        t = np.asarray(scene.time["times"], dtype=np.float64)
+    else:
+        fs, t_end = scene.time["fs"], scene.time["t_end"]
+        t = 0.0 + (1.0 / fs) * np.arange(_n_samples(scene))
+    if floating and motion is None:
+        # the floating frame uses the modes the plan keeps (a selection of the basis)
+        used = replace(basis, omega=basis.omega[keep], phi=basis.phi[:, keep],
+                       mode_numbers=basis.mode_numbers[keep])
+        motion = load_then_floating(used, model, load, v0=v0, frame=frame,
+                                    t_coupling=_coupling_times(load, t))
     signals = {}
     info = {}
     for quantity in dict.fromkeys(s.quantity for s in sensors):
         group = [s for s in sensors if s.quantity == quantity]
         sset = SensorSet.from_body(body, group)
-        if "times" in scene.time:
-            t = np.asarray(scene.time["times"])
+        if motion is not None:
+            signals[quantity] = motion.at(sset, t, quantity)
+            info = {"frame": frame, "omega_max": float(basis.omega[keep].max(initial=0.0)),
+                    **({"nyquist_hz": 0.5 * scene.time["fs"]} if "fs" in scene.time else {})}
+        elif "times" in scene.time:
             r = modal_response(basis, load, t, v0=v0, model=model, modes=modes_used,
                                derivatives=(QUANTITY_CODES[quantity],))
             signals[quantity], info = r.signals(sset, quantity), r.info
         else:
-            fs, t_end = scene.time["fs"], scene.time["t_end"]
-            n_t = int(np.floor(t_end * fs * (1 + tol.UNIFORM_RTOL))) + 1
-            obs = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, quantity, v0=v0, model=model,
+            obs = observe(basis, load, sset, 0.0, 1.0 / fs, t.size, quantity, v0=v0, model=model,
                           modes=modes_used, projection="numba")
             signals[quantity], info = obs.signals, obs.info
     timings["response"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    rigid = None
+    if motion is not None:
+        rigid = rigid_record(motion, t)
+    elif basis.n_rigid == 6 and model.constraint is None:
+        rigid = linear_rigid_record(basis, model, load, t, v0=v0)
+    timings["rigid"] = time.perf_counter() - t0
+    if rigid is not None:
+        log.info("%s", rigid["note"])
 
     truncation = truncation_report(model, basis, load, keep,
                                    nyquist_hz=info.get("nyquist_hz"))
@@ -357,11 +455,20 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     run_info = {"solver": basis.info.get("solver"), "cache_hit": bool(basis.info.get("cache_hit")),
                 "n_dofs": int(model.n_dofs), "n_rigid": int(basis.n_rigid),
                 "n_modes_basis": int(basis.n_modes), "response": jsonable(info),
-                "started_utc": started}
+                "started_utc": started, "frame": frame}
+    if rigid is not None:
+        run_info["motion"] = {"frame_used": rigid["frame"], "note": rigid["note"]}
     return RunResult(signals=signals, modes_used=np.asarray(modes_used),
                      n_skipped_negligible=int(negligible.sum()), n_skipped_cutoff=n_cut,
                      truncation=truncation, timings_s=timings, info=run_info,
-                     contact=contact, scene=scene)
+                     contact=contact, scene=scene, frame=frame, motion=motion, rigid=rigid)
+
+
+def _coupling_times(load, t):
+    """The record's times after the end of the load (where the floating frame holds), or None."""
+    end = load_end(load)
+    after = np.unique(np.concatenate([[end], t[t >= end]]))
+    return after if after.size > 1 else None
 
 
 def write_results(result: RunResult, out_dir) -> Path:
@@ -387,6 +494,18 @@ def write_results(result: RunResult, out_dir) -> Path:
         /contact/episodes        (n_episodes, 3): t_start (s), t_end (s), impulse (N s)
         /contact attrs: energy_before, energy_after, work (J), max_penetration (m),
                rebound_velocity (3,) m/s, stability, dt (s), n_modes_contact
+        /rigid/com               (3, n_t) m, centre of mass (free bodies)
+        /rigid/rotation          (3, 3, n_t): R(t) maps reference vectors relative to the
+                                 centre of mass to current ones (finite in the floating
+                                 frame; exp([theta]x) of the H0 rotation for "linear")
+        /rigid/omega             (3, n_t) rad/s, angular velocity, inertial frame
+        /rigid attrs: angular_momentum (3,) N m s about the centre of mass after the last
+               load or contact, coupling (JSON: Omega/omega_1, its square, the vibration's
+               angular momentum share, the estimated angular-velocity error), frame (the
+               model used: "floating-decoupled", "floating-coupled" or "linear"), note
+               (the motion's note, with each return to the wall)
+        attrs frame: [motion] frame as resolved. A constrained body
+               ([body.insert]) has no /rigid group.
 
     Parameters
     ----------
@@ -412,8 +531,11 @@ def write_results(result: RunResult, out_dir) -> Path:
         f.attrs["truncation"] = json.dumps(jsonable(result.truncation))
         f.attrs["timings_s"] = json.dumps(result.timings_s)
         f.attrs["info"] = json.dumps(result.info)
+        f.attrs["frame"] = result.frame
         if result.contact is not None:
             write_contact(f, result.contact)
+        if result.rigid is not None:
+            write_rigid(f, result.rigid)
 
     scene_text = getattr(result.scene, "source", "") or ""
     with RunOutput(out, scene_text=scene_text, started=result.info.get("started_utc"),

@@ -31,6 +31,10 @@ Format (every table and key; ``*`` marks required ones)::
     [time]                   * t_end* (s) and fs* (Hz), or times* = [...] (s)
     [[sensors]]              * name*, point = [x, y, z] | landmark = name,
                                quantity = "displacement" | "velocity" | "acceleration"
+    [motion]                   frame = "floating" | "floating-coupled" | "linear": the model
+                               of the body's motion after the load (default "floating" for a
+                               free body, "linear" for a body with [body.insert]); see
+                               `modalsuper.workflows.motion`
     [outputs]                  signals = true
 """
 
@@ -49,7 +53,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Scene", "SceneError", "SHAPES", "builtin_scenes", "resolve_scene", "EXAMPLE"]
+__all__ = ["Scene", "SceneError", "SHAPES", "MOTION_FRAMES", "builtin_scenes", "resolve_scene",
+           "EXAMPLE"]
 
 from ..conventions import BODY_SHAPES as SHAPES, MOTIONS  # noqa: E402  (re-exported)
 from ..contact import RigidWall
@@ -60,6 +65,11 @@ from ..geometry import shapes
 from ..loads import Tabulated, WallImpact, history as pulse_history
 from ..report.output import check_file_names
 _NUM = (int, float)
+
+#: The values of ``[motion] frame``: the floating frame (the decoupled closed form, switched to
+#: the coupled FFRF model when its estimate says so), the coupled model always, or the linear
+#: theory throughout (rigid rotations as infinitesimal, the behaviour before ``[motion]``).
+MOTION_FRAMES = ("floating", "floating-coupled", "linear")
 
 
 class SceneError(ModalsuperError, ValueError):
@@ -123,6 +133,7 @@ class Scene:
     time: dict
     sensors: tuple
     outputs: dict = field(default_factory=lambda: {"signals": True})
+    motion: dict = field(default_factory=dict)
     base_dir: Path = Path(".")
     source: str = ""
 
@@ -164,7 +175,8 @@ class Scene:
             except (TypeError, ValueError):
                 source = repr(data)
         _check_table(data, "scene", {k: dict for k in ("body", "material", "modes", "load", "time",
-                                                       "outputs")} | {"sensors": list},
+                                                       "outputs", "motion")}
+                     | {"sensors": list},
                      required=("body", "material", "modes", "load", "time", "sensors"))
         _check_finite(data)
         body = _body(data["body"], base_dir)
@@ -187,8 +199,10 @@ class Scene:
         outputs = dict(data.get("outputs", {}))
         _check_table(outputs, "outputs", {"signals": bool})
         outputs.setdefault("signals", True)
+        motion = _motion(data.get("motion", {}), body, load)
         scene = cls(body=body, material=material, modes=modes, load=load, time=time,
-                    sensors=sensors, outputs=outputs, base_dir=base_dir, source=source)
+                    sensors=sensors, outputs=outputs, motion=motion, base_dir=base_dir,
+                    source=source)
         if "shape" in body:
             scene.check_names(landmarks=shapes.SHAPE_LANDMARKS[body["shape"]],
                               node_sets=shapes.SHAPE_NODE_SETS[body["shape"]],
@@ -397,6 +411,26 @@ def _load(d):
         raise SceneError(f"[load] kind must be \"wall\", \"pulse\" or \"force\", "
                          f"got {d['kind']!r}")
     return dict(d)
+
+
+def _motion(d, body, load):
+    """``[motion]``: the frame, checked against the choices, a constrained body and the load."""
+    _check_table(d, "motion", {"frame": str})
+    out = dict(d)
+    if "frame" in out:
+        if out["frame"] not in MOTION_FRAMES:
+            raise SceneError(f"[motion] frame must be one of {list(MOTION_FRAMES)}, "
+                             f"got {out['frame']!r}")
+        if out["frame"] != "linear" and body["insert"] is not None:
+            raise SceneError(f"[motion] frame = {out['frame']!r} needs a free body, but "
+                             f"[body.insert] constrains it (free = {list(body['insert']['free'])}); "
+                             "use frame = \"linear\" or remove [body.insert]")
+        if out["frame"] == "floating-coupled" and load["kind"] == "wall":
+            raise SceneError("[motion] frame = 'floating-coupled' is not available with [load] "
+                             "kind = \"wall\": the flights between returns to the wall use the "
+                             "decoupled floating frame (`tumbling_motion`); use frame = "
+                             "\"floating\" (its coupling estimates are reported) or \"linear\"")
+    return out
 
 
 def _time(d):
