@@ -255,3 +255,33 @@ def test_bad_inputs(free, pulse):
     cbasis = ModalBasis.compute(constrained, n_modes=2)
     with pytest.raises(ValueError, match="free body .*n_rigid = 1"):
         floating_response(cbasis, constrained)
+
+
+def test_invariants_are_computed_once_per_basis_and_model():
+    import modalsuper.floating.response as fresp
+    from modalsuper.fem.model import FEModel, Material
+    from modalsuper.geometry.structured import box_mesh
+    from modalsuper.modal.basis import ModalBasis
+    body = box_mesh(0.5, 0.2, 0.1, n=(2, 1, 1), order=2)
+    model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))
+    basis = ModalBasis.compute(model, n_modes=4)
+    v0 = model.rigid_modes() @ [0.0, 0.0, 0.0, 0.3, 0.0, 1.0]
+    first = fresp._invariants(basis, model)
+    assert fresp._invariants(basis, model) is first           # memoised
+    fr = floating_response(basis, model, v0=v0)
+    assert fr.basis is basis and fr.model is model
+    # another model with the same basis (here: a heavier copy) is not served the first's values
+    heavy = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=2000.0))
+    second = fresp._invariants(basis, heavy)
+    assert second is not first and np.allclose(second[1], 2.0 * first[1], rtol=1e-12)
+
+
+def test_a_body_that_barely_turns_is_not_sampled_over_its_rotation_period():
+    # a translation only: rounding gives |Omega| ~ 1e-16 rad/s and a period of ~1e16 s, which the
+    # coupling estimate used to sample (1e17 periods of the fastest mode, with a phase warning)
+    model = FEModel.from_body(box_mesh(0.5, 0.2, 0.1, n=(2, 1, 1), order=2),
+                              Material(E=1e6, nu=0.3, rho=1000.0))
+    basis = ModalBasis.compute(model, n_modes=4)
+    fr = floating_response(basis, model, v0=model.rigid_modes() @ [0.1, 0, 0, 0, 0, 0])
+    w1 = basis.omega.min()
+    assert fr.coupling["t_span"] <= 20 * 2 * np.pi / w1 * (1 + 1e-12)

@@ -116,10 +116,10 @@ class _Gaps:
     """Gaps and their rates of the boundary nodes at a time, and bounds of their derivatives."""
 
     def __init__(self, fr, wall, nodes, d):
-        body = fr._model.body  # the same package: the model and basis it was built on
+        body = fr.model.body
         self.fr, self.n, self.d = fr, np.asarray(wall.normal), d
         self.r = body.points[nodes] - fr.reference_com
-        phi = np.asarray(fr._basis.phi)
+        phi = np.asarray(fr.basis.phi)
         self.Phi = np.stack([phi[3 * nodes + c] for c in range(3)], axis=1)  # (n_b, 3, N)
         w = self.w = fr.omega
         amp = np.sqrt(fr.q_start**2 + np.divide(fr.qd_start, w, out=np.zeros_like(w),
@@ -236,7 +236,7 @@ def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
     if not t_end > fr.t_start:
         raise InputError(f"t_end must be after the start of the floating frame "
                          f"(t_start = {fr.t_start!r} s), got {t_end!r} s")
-    body = fr._model.body
+    body = fr.model.body
     nb = boundary_nodes(body.cells) if boundary is None else np.asarray(boundary, dtype=np.int64)
     d = wall.plane_offset(body, nb) if offset is None else real_number("offset", offset, unit="m")
     gaps = _Gaps(fr, wall, nb, d)

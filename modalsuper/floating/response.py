@@ -58,6 +58,7 @@ True
 from __future__ import annotations
 
 import logging
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -87,6 +88,8 @@ _COUPLING_PER_PERIOD = 8
 _COUPLING_PERIODS = 20
 _COUPLING_MAX_SAMPLES = 20_000
 _ROTATION_SAMPLES = 513
+#: ... and the longest rotation period sampled whole, in units of the elastic span.
+_ROTATION_PERIOD_CAP = 100.0
 
 
 def _skew(v):
@@ -240,6 +243,16 @@ class FloatingResponse:
                            qd_init=np.concatenate([zeros, self.qd_start]),
                            derivatives=tuple(sorted(set(derivatives) | {0})))
         return [np.asarray((r.q, r.qd, r.qdd)[d])[6:] for d in derivatives]
+
+    @property
+    def model(self):
+        """The FEModel the response was built from."""
+        return self._model
+
+    @property
+    def basis(self):
+        """The ModalBasis the response was built from."""
+        return self._basis
 
     def orientation(self, t):
         """R(t) (n_t, 3, 3) and the inertial angular velocity Omega(t) (n_t, 3), rad/s, at ``t >= t_start``."""
@@ -429,9 +442,47 @@ def _default_coupling_times(fr):
                 max(_ROTATION_SAMPLES, np.ceil(span * w.max() * _COUPLING_PER_PERIOD / (2 * np.pi)))))
     t = fr.t_start + np.linspace(0.0, span, n)
     period = fr.rotation.period
-    if np.isfinite(period) and period > 0:  # one whole period of |Omega(t)| too
+    # one whole period of |Omega(t)| too, unless it is far longer than the record's scale (a
+    # body that barely turns, or a rounding-size rotation, has a period of 1e16 s: sampling
+    # it put the coupling estimate at 1e17 periods of the fastest mode)
+    if np.isfinite(period) and 0 < period <= _ROTATION_PERIOD_CAP * span:
         t = np.concatenate([t, fr.t_start + np.linspace(0.0, period, _ROTATION_SAMPLES)])
     return t
+
+
+#: basis -> (model, invariants): the inertia invariants of a (basis, model) pair, computed
+#: once (a tumbling body builds a floating response after every contact)
+_INVARIANTS = weakref.WeakKeyDictionary()
+
+
+def _invariants(basis, model):
+    """(P, J, G, A, s) of `floating_response`: model and basis invariants."""
+    hit = _INVARIANTS.get(basis)
+    if hit is not None and hit[0]() is model:
+        return hit[1]
+    T6 = model.rigid_modes()
+    M = model.M
+    MT6 = M @ T6
+    I6 = T6.T @ MT6
+    P = np.linalg.lstsq(I6, MT6.T @ basis.phi0, rcond=None)[0]  # phi0 q = T6 (P q)
+    J = 0.5 * (I6[3:, 3:] + I6[3:, 3:].T)
+    phi = np.asarray(basis.phi, dtype=np.float64)
+    Ms = _scalar_mass(M, model.n_dofs)
+    MP = [np.asarray(Ms @ phi[c::3]) for c in range(3)]
+    G = np.stack([phi[1::3].T @ MP[2] - phi[2::3].T @ MP[1],
+                  phi[2::3].T @ MP[0] - phi[0::3].T @ MP[2],
+                  phi[0::3].T @ MP[1] - phi[1::3].T @ MP[0]])
+    A = np.asarray(MT6[:, :3].T @ phi)
+    Xc = np.asarray(model.center_of_mass, dtype=np.float64)
+    s = np.asarray(MT6[:, :3].T @ (model.body.points - Xc).ravel())
+    out = (P, J, G, A, s)
+    for a in out:
+        a.setflags(write=False)
+    try:
+        _INVARIANTS[basis] = (weakref.ref(model), out)
+    except TypeError:  # a basis that cannot be weakly referenced: no memo
+        pass
+    return out
 
 
 def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_init=None,
@@ -501,29 +552,15 @@ def floating_response(basis, model, load=None, *, t_start=None, q_init=None, qd_
     res = modal_response(basis, load, [t_start], q_init=q_init, qd_init=qd_init, v0=v0,
                          model=model if v0 is not None else None, derivatives=(0, 1))
     q, qd = np.asarray(res.q)[:, 0], np.asarray(res.qd)[:, 0]
-    T6 = model.rigid_modes()
-    M = model.M
-    MT6 = M @ T6
-    I6 = T6.T @ MT6
-    P = np.linalg.lstsq(I6, MT6.T @ basis.phi0, rcond=None)[0]  # phi0 q = T6 (P q)
+    P, J, G, A, s = _invariants(basis, model)
     disp, vel = P @ q[:6], P @ qd[:6]
     m = float(model.total_mass)
     Xc = np.asarray(model.center_of_mass, dtype=np.float64)
-    J = 0.5 * (I6[3:, 3:] + I6[3:, 3:].T)
     theta = disp[3:]
     if np.linalg.norm(theta) > ROTATION_LIMIT:
         log.warning("the linearised rotation at t_start is %.3g rad > %g rad: the linear theory "
                     "during the load is doubtful", np.linalg.norm(theta), ROTATION_LIMIT)
     rotation = TorqueFreeRotation(J, vel[3:], R0=rotation_from_vector(theta))
-    phi = np.asarray(basis.phi, dtype=np.float64)
-    Ms = _scalar_mass(M, model.n_dofs)
-    MP = [np.asarray(Ms @ phi[c::3]) for c in range(3)]
-    G = np.stack([phi[1::3].T @ MP[2] - phi[2::3].T @ MP[1],
-                  phi[2::3].T @ MP[0] - phi[0::3].T @ MP[2],
-                  phi[0::3].T @ MP[1] - phi[1::3].T @ MP[0]])
-    A = np.asarray(MT6[:, :3].T @ phi)
-    r_field = (model.body.points - Xc).ravel()
-    s = np.asarray(MT6[:, :3].T @ r_field)
     arrays = dict(com_start=Xc + disp[:3], com_velocity=vel[:3], theta_start=theta, inertia=J,
                   reference_com=Xc, omega=np.asarray(basis.omega, dtype=np.float64).copy(),
                   q_start=q[6:].copy(), qd_start=qd[6:].copy())
