@@ -165,3 +165,18 @@ def test_rigid_state_at_any_time_matches_the_flights_and_is_continuous(box, moti
     c, R, W = motion.rigid([seg.t0 - eps, seg.t0 + eps])
     assert np.abs(R[1] - R[0]).max() < 1e-6 and np.linalg.norm(c[1] - c[0]) < 1e-6
     assert np.linalg.norm(W[1] - W[0]) < 1e-6
+
+
+def test_fields_of_every_node_match_the_located_evaluation(box, motion):
+    model, _ = box
+    nodes = [0, 7, 40, model.body.points.shape[0] - 1]
+    X = model.body.points[nodes]
+    seg = motion.segments[1]
+    t = np.array([0.5 * (seg.t0 + seg.t_floating), seg.t_floating + 0.3, motion.t_end])
+    u, v, el = motion.fields(t)
+    assert u.shape == (model.body.points.shape[0], 3, 3)
+    scale = np.abs(motion.at(X, t)).max()
+    assert np.allclose(u[nodes], motion.at(X, t), rtol=0, atol=1e-9 * scale)
+    assert np.allclose(v[nodes], motion.at(X, t, "velocity"), rtol=0,
+                       atol=1e-9 * np.abs(v).max())
+    assert np.abs(el).max() < 0.1 * np.abs(u).max()  # the elastic part is small

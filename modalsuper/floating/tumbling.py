@@ -225,6 +225,56 @@ class TumblingMotion:
                            quantity=quantity)
         return out
 
+    def fields(self, t):
+        """Every node at times t, without locating points (for motion frames).
+
+        Returns
+        -------
+        displacement, velocity, elastic : ndarray, each (n_nodes, 3, n_t)
+            Inertial displacement ``x - X`` (m) and velocity (m/s), and the
+            elastic part of the displacement as seen in the inertial frame (m;
+            ``R_w,k Phi q`` in a contact, ``R u_e`` on a flight). Closed form at
+            each time (the phases in plain double precision: frames, not records).
+        """
+        t = self._times(t)
+        basis, body = self._basis, self._model.body
+        X = np.asarray(body.points, dtype=np.float64)
+        n = X.shape[0]
+        u, v, el = (np.empty((n, 3, t.size)) for _ in range(3))
+        n_r = basis.phi0.shape[1]
+        Phi_all = np.hstack([basis.phi0, basis.phi])
+        for seg, i_c, i_f in self._pieces(t):
+            if i_c.size:
+                r = modal_response(basis, seg.contact.load, t[i_c] - seg.t0,
+                                   q_init=seg.contact.q_init, qd_init=seg.contact.qd_init,
+                                   derivatives=(0, 1))
+                q, qd = np.asarray(r.q), np.asarray(r.qd)
+                ul = (Phi_all @ q).reshape(n, 3, -1)
+                u[:, :, i_c] = (np.einsum("ij,pjt->pit", seg.rotation, X[:, :, None] + ul)
+                                + seg.shift[None, :, None] - X[:, :, None])
+                v[:, :, i_c] = np.einsum("ij,pjt->pit", seg.rotation,
+                                         (Phi_all @ qd).reshape(n, 3, -1))
+                el[:, :, i_c] = np.einsum("ij,pjt->pit", seg.rotation,
+                                          (basis.phi @ q[n_r:]).reshape(n, 3, -1))
+            if i_f.size:
+                fr = seg.floating
+                tau = _local(seg, t[i_f])
+                q, qd = _elastic_state_many(fr, tau)
+                ue = (basis.phi @ q).reshape(n, 3, -1)
+                ued = (basis.phi @ qd).reshape(n, 3, -1)
+                Rl, Wl = fr.rotation.at(tau - fr.t_start)
+                Rg = np.einsum("ij,tjk->tik", seg.rotation, Rl)
+                Wg = Wl @ seg.rotation.T
+                cg = fr.com(tau) @ seg.rotation.T + seg.shift
+                y = (X - fr.reference_com)[:, :, None] + ue
+                Ry = np.einsum("tij,pjt->pit", Rg, y)
+                u[:, :, i_f] = cg.T[None] + Ry - X[:, :, None]
+                vg = fr.com_velocity @ seg.rotation.T
+                v[:, :, i_f] = (vg[None, :, None] + np.cross(Wg.T[None], Ry, axis=1)
+                                + np.einsum("tij,pjt->pit", Rg, ued))
+                el[:, :, i_f] = np.einsum("tij,pjt->pit", Rg, ue)
+        return u, v, el
+
     def _flight(self, t, what):
         t = self._times(t)
         out = []
@@ -360,6 +410,17 @@ def _handover(fr, contact, basis, model, nb):
     R0, _ = fr.rotation.at([0.0])
     y = X - fr.reference_com + (basis.phi @ fr.q_start).reshape(-1, 3)[nb]
     return fr.com_start + y @ R0[0].T - lin
+
+
+def _elastic_state_many(fr, tau):
+    """Elastic (q, q') (n, n_t) of the decoupled floating response at local times tau."""
+    w = fr.omega[:, None]
+    dt = (np.asarray(tau) - fr.t_start)[None, :]
+    c, s = np.cos(w * dt), np.sin(w * dt)
+    q0, qd0 = fr.q_start[:, None], fr.qd_start[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sw = np.where(w > 0, s / np.where(w > 0, w, 1.0), dt)
+    return q0 * c + qd0 * sw, qd0 * c - q0 * w * s
 
 
 def _modal_rigid(basis, model, v, omega):
