@@ -375,3 +375,7 @@ HANDOVER_RTOL = 1e-3
 #: the decoupled floating frame (the linear theory's rigid motion to rounding); the automatic
 #: switch's estimate is relative to a vanishing angular momentum there.
 FLOATING_SPIN_RTOL = 1e-9
+
+#: `floating.tumbling`: a contact whose work exceeds this share of the energy
+#: (a rigid frictionless wall does none) is reported in the notes and logged.
+CONTACT_WORK_RTOL = 1e-4
