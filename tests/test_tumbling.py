@@ -180,3 +180,18 @@ def test_fields_of_every_node_match_the_located_evaluation(box, motion):
     assert np.allclose(v[nodes], motion.at(X, t, "velocity"), rtol=0,
                        atol=1e-9 * np.abs(v).max())
     assert np.abs(el).max() < 0.1 * np.abs(u).max()  # the elastic part is small
+
+
+def test_the_wall_work_of_a_contact_is_reported(box, monkeypatch):
+    # every contact does some work through the solver's rounding and stepping: with a zero
+    # threshold each one is reported; with the default none of the box's is
+    import modalsuper.floating.tumbling as tmod
+    model, basis = box
+    monkeypatch.setattr(tmod, "CONTACT_WORK_RTOL", 0.0)
+    m = tmod.tumbling_motion(basis, model, RigidWall(0.1, normal=NORMAL, gap=0.01), t_end=12.0)
+    works = [n for n in m.notes if "in work: the rigid wall does none" in n]
+    assert len(works) == len(m.segments)
+
+
+def test_no_work_note_at_the_default_threshold(motion):
+    assert not any("in work" in n for n in motion.notes)

@@ -60,7 +60,7 @@ from ..errors import InputError, InputTypeError
 from ..geometry.validate import boundary_nodes
 from ..response.modal import check_times, modal_response
 from ..sensors import SensorSet, Signals
-from ..tolerances import HANDOVER_RTOL
+from ..tolerances import CONTACT_WORK_RTOL, HANDOVER_RTOL
 from ..validation import real_number
 from .recontact import WallReturn, wall_return
 from .response import (FLOATING_QUANTITIES, FloatingResponse, floating_response,
@@ -499,6 +499,12 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
                            offset=d - float(n @ bw),
                            allowance=float(np.abs(jump @ local_wall.normal).max()))
         t1 = t_end if back.time is None else t0 + back.time
+        work = contact.work / contact.energy_before if contact.energy_before > 0 else 0.0
+        if abs(work) > CONTACT_WORK_RTOL:
+            notes.append(f"contact {len(segments) + 1} (t = {t0:.6g} s) did {work:.2g} of the "
+                         "energy in work: the rigid wall does none; the contact step does not "
+                         "follow the vibration the body brings into it")
+            log.warning("%s", notes[-1])
         e_jump = float(fr.energy([fr.t_start])[0] / contact.energy_after - 1.0)
         if max(handover / size, abs(e_jump)) > HANDOVER_RTOL:
             notes.append(f"contact {len(segments) + 1} rotates the body by "
