@@ -311,7 +311,8 @@ def rigid_record(motion, t) -> dict:
         coupling = dict(fr.coupling)
         err = decoupling_error(fr)["angular_velocity"]
         coupling["angular_velocity_error"] = err
-        note = f"{motion.note}; last flight: {fr.note}"
+        note = (f"{motion.note}; last flight from t = {seg.t_floating:.6g} s (times below in "
+                f"its segment's clock, which starts at t = {seg.t0:.6g} s): {fr.note}")
         if err > tol.FLOATING_OMEGA_RTOL:
             note += (f"; the decoupled flights' estimated angular-velocity error {err:.3g} "
                      f"exceeds FLOATING_OMEGA_RTOL = {tol.FLOATING_OMEGA_RTOL:g} (the tumbling "
@@ -333,6 +334,21 @@ def linear_rigid_record(basis, model, load, t, *, v0=None) -> dict:
     As `rigid_record`, from `linear_rigid`; ``angular_momentum`` is ``J theta'``
     after the load (J about the reference centre of mass), ``coupling`` empty,
     ``frame`` ``"linear"``.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        Of a free body (n_rigid = 6).
+    model : FEModel
+    load : Load, ForceHistories or None
+    t : array_like, shape (n_t,)
+        The record's times, s.
+    v0 : array_like, shape (n_dofs,), optional
+        Initial nodal velocity, m/s.
+
+    Returns
+    -------
+    dict
     """
     com, R, W = _columns(*linear_rigid(basis, model, load, t, v0=v0))
     _, I6 = _h0_projection(basis, model)
