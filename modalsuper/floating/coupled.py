@@ -31,6 +31,12 @@ of R: the centrifugal softening, the gyroscopic (Coriolis) coupling
 momentum are all kept. The 7 + 2N states are integrated by scipy's DOP853 with
 dense output (``rtol`` default 1e-10, atol scaled per state by the energy),
 never the FE system; evaluation at later times continues the integration.
+The explicit steps follow the fastest kept mode, so the cost grows with
+``omega_max`` times the span (a very stiff body is expensive; there the
+decoupled closed form is exact enough anyway). Against Exudyn's
+ObjectFFRFreducedOrder built from the same matrices and state the orientation
+agrees to about 1e-11 rad (tests/test_floating_exudyn.py,
+benchmarks/RESULTS_floating.md).
 
 The initial state is the one `floating_response` takes at t_start (the same
 centre-of-mass motion, R(t_start) = exp([theta]x), angular velocity and elastic
@@ -219,6 +225,8 @@ class CoupledRigidMotion:
         Kinetic (rotation and vibration) plus elastic energy at the start, J.
     rtol : float
         The integrator's relative tolerance.
+    n_steps : int
+        DOP853 steps taken so far.
     period : float
         nan (the coupled motion has no closed-form period).
     """

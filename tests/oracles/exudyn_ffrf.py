@@ -23,7 +23,8 @@ def exudyn_floating(basis, model, fr, t, *, nodes=(), rtol=1e-10, atol=1e-10, ma
                     node_type="NodeType.RotationRotationVector", solver="DOPRI5"):
     """Exudyn FFRF reduced-order motion from the state of `fr` at `t` (absolute times >= t_start).
 
-    Returns a dict with ``t``, ``R`` (n_t, 3, 3), ``omega`` (n_t, 3, inertial),
+    `max_step` bounds Exudyn's step (default 1 / omega_max, s), which is also
+    the first trial step after each output time. Returns a dict with ``t``, ``R`` (n_t, 3, 3), ``omega`` (n_t, 3, inertial),
     ``q`` (n_t, N), ``velocity`` (n_nodes, 3, n_t) of the given `nodes`, ``cpu`` (s)
     and ``steps``.
     """
@@ -61,7 +62,8 @@ def exudyn_floating(basis, model, fr, t, *, nodes=(), rtol=1e-10, atol=1e-10, ma
     t0, t1 = fr.t_start, float(t.max())
     ti.startTime, ti.endTime = 0.0, t1 - t0
     n_out = t.size
-    ti.numberOfSteps = 1 if max_step is None else int(np.ceil((t1 - t0) / max_step))
+    if max_step is None:  # an upper bound of the step (also the first trial step of each interval)
+        max_step = 1.0 / float(np.max(basis.omega))
     ti.automaticStepSize = True
     ti.relativeTolerance, ti.absoluteTolerance = rtol, atol
     ti.verboseMode = 0
@@ -85,6 +87,7 @@ def exudyn_floating(basis, model, fr, t, *, nodes=(), rtol=1e-10, atol=1e-10, ma
         tau = float(t[k] - t0)
         if tau > tau_prev:
             ti.startTime, ti.endTime = tau_prev, tau
+            ti.numberOfSteps = max(1, int(np.ceil((tau - tau_prev) / max_step)))
             mbs.SolveDynamic(ss, updateInitialValues=True)
             tau_prev = tau
         R[k] = np.asarray(mbs.GetNodeOutput(nR, exu.OutputVariableType.RotationMatrix)).reshape(3, 3)
@@ -93,4 +96,6 @@ def exudyn_floating(basis, model, fr, t, *, nodes=(), rtol=1e-10, atol=1e-10, ma
         for m, node in enumerate(nodes):
             vel[m, :, k] = mbs.GetObjectOutputSuperElement(oF, exu.OutputVariableType.Velocity, node)
     cpu = time.process_time() - cpu
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(q))):
+        raise RuntimeError("Exudyn's FFRF integration returned non-finite states")
     return dict(t=t, R=R, omega=omega, q=q, velocity=vel, cpu=cpu, steps=steps)
