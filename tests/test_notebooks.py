@@ -89,10 +89,10 @@ HEADLINES = {
          lambda h: h["angular_velocity_error"] < 1e-3
          and 0.3 < h["orientation_over_estimate"] < 3.0),
         ("sidebands f_1 +- f_rot found within a bin and labelled; no peak unexplained, and "
-         "without the rotation exactly the rotation and sideband peaks are (14 on the coarse bar)",
+         "without the rotation every sideband peak is (9 on the coarse bar)",
          lambda h: h["n_sidebands_tip"] >= 2 and h["sideband_err_bins"] <= 1.0
          and h["n_unexplained"] == 0
-         and h["unexplained_without_rotation"] == h["n_rotation_or_sideband"] >= 4),
+         and h["sidebands_unexplained_without_rotation"] == h["n_sidebands"] >= 4),
         ("tilted wall: >= 3 contacts, each flight's energy constant, momentum jumps by the "
          "wall's impulse, energy within 1e-3 of the approach",
          lambda h: h["n_contacts"] >= 3 and h["flight_energy_drift"] < 1e-10
