@@ -445,9 +445,27 @@ def coupled_response(basis, model, load=None, *, t_start=None, q_init=None, qd_i
                      v0=None, rtol=1e-10, t_coupling=None) -> CoupledResponse:
     """The coupled floating-frame motion of a free body after the end of `load`.
 
-    The arguments up to `t_coupling` are those of `floating_response` (which
-    supplies the initial state and the decoupled estimates); `rtol` is the
-    DOP853 relative tolerance (see `coupled_from_floating`).
+    ``floating_response(..., frame="floating-coupled")``: the decoupled model
+    supplies the initial state and its estimates (kept in ``coupling``).
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        Of a free body (all six rigid motions in H0).
+    model : FEModel
+        M (the inertia invariants), the nodes and the geometry.
+    load : Load or ForceHistories, optional
+        The load; None: free motion from t = 0.
+    t_start : float, optional
+        Start of the force-free motion, s (default the load's end).
+    q_init, qd_init : array_like, shape (6 + n,), optional
+        Modal initial conditions at t = 0.
+    v0 : array_like, shape (n_dofs,), optional
+        Nodal initial velocity at t = 0, m/s.
+    rtol : float, optional
+        DOP853 relative tolerance (see `coupled_from_floating`).
+    t_coupling : array_like, optional
+        Times over which the decoupled estimates are sampled (as `floating_response`).
 
     Returns
     -------
