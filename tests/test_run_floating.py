@@ -285,3 +285,21 @@ def _read_wall(path):
         out["t"], out["end"] = f["time"][:], f["signals/end"][:]
         out["episodes"] = f["contact/episodes"].shape[0]
     return out
+
+
+def test_a_body_that_does_not_rotate_keeps_the_decoupled_form(folder):
+    """An axial kick through the centre of mass: the spin is rounding; the switch's estimate
+    (relative to a vanishing |L|) would pick the coupled model, 2e-7 off the linear theory."""
+    d = _bar_scene()
+    d["load"].update(point=[1.0, 0.05, 0.05], direction=[-1.0, 0.0, 0.0])
+    res = run_scene(Scene.from_dict(d, base_dir=folder), cache=False)
+    assert res.rigid["frame"] == "floating-decoupled" and "does not rotate" in res.rigid["note"]
+    body, model, basis = _independent(folder, 1e6)
+    load = Load.build(body, PointForce([1.0, 0.05, 0.05]), [-1.0, 0.0, 0.0],
+                      HalfSine(0.0, 0.01, impulse=1.0))
+    t = res.signals["velocity"].t
+    C = SensorSet.from_body(body, [Sensor("tip", point=SENSORS[0]["point"])]).C
+    expect = np.asarray(C @ np.hstack([basis.phi0, basis.phi])) @ modal_response(
+        basis, load, t, derivatives=(1,)).qd
+    got = res.signals["velocity"]["tip"]
+    np.testing.assert_allclose(got, expect, rtol=0, atol=1e-12 * np.abs(got).max())
