@@ -30,7 +30,8 @@ from .loads import (HalfSine, Haversine, Hertz, Load, NodeSetForce, PatchTractio
                     ForceHistories, PiecewiseLinear, PointForce, Rectangle, Tabulated, Triangle,
                     WallImpact)
 from .contact import ContactResult, RigidWall, solve_contact
-from .floating import FloatingResponse, TorqueFreeRotation, floating_response
+from .floating import (CoupledResponse, FloatingResponse, TorqueFreeRotation, TumblingMotion,
+                       coupled_response, floating_response, tumbling_motion)
 from .response import DirectResult, ModalResponse, Observation, integrate, modal_response, observe
 from .sensors import Sensor, SensorSet, Signals, paper_sensors
 from .spectra import amplitude_spectrum, identify, line_spectrum, rotating_line_spectrum
@@ -52,7 +53,8 @@ __all__ = [
     # contact
     "RigidWall", "solve_contact", "ContactResult",
     # floating frame
-    "TorqueFreeRotation", "floating_response", "FloatingResponse",
+    "TorqueFreeRotation", "floating_response", "FloatingResponse", "coupled_response",
+    "CoupledResponse", "tumbling_motion", "TumblingMotion",
     # response
     "modal_response", "observe", "ModalResponse", "Observation", "integrate", "DirectResult",
     # sensors, spectra, conservation

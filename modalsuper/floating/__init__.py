@@ -9,6 +9,11 @@
   with every rotation-deformation coupling kept (`CoupledResponse`, the same
   API), and `decoupling_error`, the estimate `floating_response(frame="floating")`
   switches on.
+- `modalsuper.floating.recontact`: `wall_return`, the first return of a floating
+  body to the wall (conservative advancement: cannot step over a touch).
+- `modalsuper.floating.tumbling`: `tumbling_motion`, contact, flight and every
+  return to the wall chained (`TumblingMotion`), each contact linearised about
+  the body's current orientation.
 - `modalsuper.floating.elliptic`: Jacobi elliptic functions and the integral of
   the third kind, accurate up to the separatrix (m -> 1), which it is built on.
 
@@ -22,8 +27,11 @@ True
 from .coupled import CoupledResponse, coupled_response, decoupling_error, inertia_invariants
 from .elliptic import complete_pi, jacobi, jacobi_inverse, jacobi_pi, quarter_period
 from .response import FloatingResponse, floating_response, rotation_from_vector
+from .recontact import WallReturn, wall_return
 from .rotation import TorqueFreeRotation
+from .tumbling import TumblingMotion, TumblingSegment, tumbling_motion
 
 __all__ = ["TorqueFreeRotation", "FloatingResponse", "floating_response", "rotation_from_vector",
            "CoupledResponse", "coupled_response", "decoupling_error", "inertia_invariants",
+           "wall_return", "WallReturn", "tumbling_motion", "TumblingMotion", "TumblingSegment",
            "jacobi", "jacobi_inverse", "jacobi_pi", "complete_pi", "quarter_period"]

@@ -33,15 +33,16 @@ frictionless wall does no work), to the contact solver's accuracy.
 >>> model = FEModel.from_body(box_mesh(0.2, 1.0, 0.2, n=(1, 4, 1), order=2),
 ...                           Material(E=1e5, nu=0.3, rho=1000.0))
 >>> basis = ModalBasis.compute(model, n_modes=12)
->>> # 0.05 m from the wall, approaching at 0.1 m/s and spinning at 1 rad/s about z
->>> qd = basis.phi0.T @ (model.M @ (model.rigid_modes() @ [-0.1, 0, 0, 0, 0, 1.0]))
->>> qd = np.concatenate([qd, np.zeros(basis.n_modes)])
->>> motion = tumbling_motion(basis, model, RigidWall(0.1, gap=0.05), t_end=4.0,
-...                          qd_init=qd)
->>> len(motion.segments) >= 2  # the long side swings into the wall: several contacts
+>>> # a wall at an angle: a corner hits, the box spins away and its far end comes back
+>>> wall = RigidWall(0.1, normal=(1.0, 0.3, 0.0), gap=0.01)
+>>> motion = tumbling_motion(basis, model, wall, t_end=12.0)
+>>> len(motion.segments) >= 3
 True
->>> e = motion.energy(np.linspace(motion.segments[0].t_floating, 4.0, 50))
->>> bool(np.ptp(e) / e[0] < 1e-2)
+>>> seg = motion.segments[-1]
+>>> e = motion.energy(np.linspace(seg.t_floating, seg.t_end, 50))
+>>> bool(np.ptp(e) <= 1e-12 * e[0])   # constant on the flight
+True
+>>> bool(abs(e[0] / motion.segments[0].contact.energy_before - 1) < 1e-3)  # and across contacts
 True
 """
 
