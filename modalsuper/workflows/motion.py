@@ -64,7 +64,8 @@ __all__ = ["LoadThenFloating", "load_then_floating", "linear_rigid", "rigid_reco
 
 
 def _h0_projection(basis, model):
-    """P with ``phi0 q = T6 (P q)``: H0 coordinates to (translation, rotation) of the centre of mass."""
+    """P with ``phi0 q = T6 (P q)`` (H0 coordinates to the centre of mass's translation and
+    rotation) and ``T6^T M T6``."""
     T6 = model.rigid_modes()
     MT6 = model.M @ T6
     return np.linalg.lstsq(T6.T @ MT6, MT6.T @ basis.phi0, rcond=None)[0], T6.T @ MT6
@@ -178,7 +179,8 @@ class LoadThenFloating:
 
     def rigid(self, t):
         """Centre of mass (n_t, 3) m, orientation (n_t, 3, 3) and inertial angular velocity
-        (n_t, 3) rad/s at any times: the linear theory before ``t_start``, the floating frame after."""
+        (n_t, 3) rad/s at any times: the linear theory before ``t_start``, the floating frame
+        after."""
         t = check_times(t)
         c, R, W = np.empty((t.size, 3)), np.empty((t.size, 3, 3)), np.empty((t.size, 3))
         lin = t < self.t_start

@@ -410,7 +410,7 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     if "times" in scene.time:
         t = np.asarray(scene.time["times"], dtype=np.float64)
     else:
-        fs, t_end = scene.time["fs"], scene.time["t_end"]
+        fs = scene.time["fs"]
         t = 0.0 + (1.0 / fs) * np.arange(_n_samples(scene))
     if floating and motion is None:
         # the floating frame uses the modes the plan keeps (a selection of the basis)

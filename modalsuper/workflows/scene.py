@@ -422,8 +422,9 @@ def _motion(d, body, load):
             raise SceneError(f"[motion] frame must be one of {list(MOTION_FRAMES)}, "
                              f"got {out['frame']!r}")
         if out["frame"] != "linear" and body["insert"] is not None:
+            free = list(body["insert"]["free"])
             raise SceneError(f"[motion] frame = {out['frame']!r} needs a free body, but "
-                             f"[body.insert] constrains it (free = {list(body['insert']['free'])}); "
+                             f"[body.insert] constrains it (free = {free}); "
                              "use frame = \"linear\" or remove [body.insert]")
         if out["frame"] == "floating-coupled" and load["kind"] == "wall":
             raise SceneError("[motion] frame = 'floating-coupled' is not available with [load] "
