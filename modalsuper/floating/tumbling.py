@@ -100,6 +100,8 @@ class TumblingSegment:
         Inertial time the flight starts, s.
     t_end : float
         Inertial time the segment ends (the next return, or the record's end), s.
+        The flight is the half-open interval ``[t_floating, t_end)``: `t_end` is the
+        next segment's ``t0`` (e.g. ``np.linspace(t_floating, t_end, n, endpoint=False)``).
     wall_return : WallReturn
         The search for the next return (local times).
     handover : float
