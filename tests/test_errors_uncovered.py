@@ -106,3 +106,133 @@ def test_the_example_scene_is_valid(tmp_path):
     """The cases above each break a scene that is valid before the change."""
     scene = Scene.from_dict(copy.deepcopy(_example()), base_dir=tmp_path)
     assert scene.body["shape"] == "bar"
+
+
+# --- geometry and meshes -------------------------------------------------------------------------
+
+_TET = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    (dict(points=np.array([["a", "b", "c"]] * 4), cells=[[0, 1, 2, 3]]), InputTypeError,
+     r"points must be numeric, got dtype <U1"),
+    (dict(points=_TET, cells=np.zeros((0, 4), dtype=int)), InputError,
+     r"cells is empty: a body needs at least one tetrahedron"),
+    (dict(points=_TET, cells=[[0.0, 1.0, 2.0, 3.5]]), InputTypeError,
+     r"cells must hold integer indices, got dtype float64"),
+    (dict(points=_TET, cells=[[0, 1, 2, 3]], node_sets={"top": [7]}), InputError,
+     r"node set 'top' indexes points outside 0\.\.3"),
+    (dict(points=_TET, cells=[[0, 1, 2, 3]], regions={"": [0]}), InputTypeError,
+     r"names must be non-empty strings, got ''"),
+])
+def test_body_errors_of_the_catalogue(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        Body(**kwargs)
+
+
+def test_as_body_refuses_other_objects():
+    from modalsuper.geometry.body import as_body
+    with pytest.raises(InputTypeError, match=r"expected a Body or an FEModel, got list"):
+        as_body([1, 2])
+
+
+def test_mesh_file_with_mixed_orders_and_save_options(tmp_path):
+    import meshio
+    from modalsuper.geometry.io import load_mesh, save
+    from modalsuper.geometry.structured import box_mesh
+
+    p2 = box_mesh(1.0, 1.0, 1.0, n=1, order=2)
+    mixed = meshio.Mesh(p2.points, [("tetra", p2.cells[:, :4]), ("tetra10", p2.cells)])
+    mixed.write(tmp_path / "mixed.vtu")
+    with pytest.raises(MeshError, match=r"mixed.vtu' mixes \['tetra', 'tetra10'\] cells; "
+                                        r"use one element order"):
+        load_mesh(tmp_path / "mixed.vtu")
+    with pytest.raises(InputError, match=r"msh_version must be '4.1' or '2.2', got '3.0'"):
+        save(p2, tmp_path / "a.msh", msh_version="3.0")
+    with pytest.raises(InputError, match=r"binary=True is supported for msh_version='2.2' only"):
+        save(p2, tmp_path / "b.msh", binary=True)
+
+
+# --- modal basis cache ---------------------------------------------------------------------------
+
+def test_a_cache_file_that_cannot_be_written_warns_and_returns_the_basis(tmp_path, monkeypatch):
+    from modalsuper.errors import CacheWarning
+    from modalsuper.fem.model import FEModel, Material
+    from modalsuper.geometry.structured import box_mesh
+    from modalsuper.modal import cache as mcache
+
+    model = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(3, 1, 1)), Material(1e6, 0.3, 1000.0))
+
+    def full_disk(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(mcache, "save_basis", full_disk)
+    with pytest.warns(CacheWarning, match=r"could not write the modal-basis cache .*: "
+                                          r"\[Errno 28\] No space left on device"):
+        basis = mcache.get_basis(model, n_modes=4, cache_dir=tmp_path)
+    assert basis.omega.size == 4 and not basis.info["cache_hit"]
+
+
+# --- run and output ------------------------------------------------------------------------------
+
+def test_signals_that_do_not_fit_in_memory_or_on_the_disk(tmp_path, monkeypatch):
+    import shutil
+    from modalsuper.workflows import run
+
+    scene = Scene.from_dict(_example(), base_dir=tmp_path)
+    with pytest.raises(InputError, match=r"\[time\] 4001 samples x 1 sensor\(s\) need .* GiB of "
+                                         r"signals, more than the 9.31e-10 GiB available \(given\); "
+                                         r"shorten t_end or lower fs"):
+        run.check_run(scene, available=1.0)
+    run.check_run(scene, tmp_path / "out", available=None)  # fits: no error
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(run.shutil, "disk_usage", lambda p: usage._replace(free=0))
+    with pytest.raises(InputError, match=r"--out .*out': the results need about .* GiB, "
+                                         r"the disk has 0 GiB free"):
+        run.check_run(scene, tmp_path / "out", available=None)
+
+
+def test_an_insert_box_outside_a_mesh_file(tmp_path):
+    from modalsuper.geometry.io import save
+    from modalsuper.geometry.structured import box_mesh
+    from modalsuper.workflows.run import run_scene
+
+    save(box_mesh(1.0, 0.1, 0.1, n=(4, 1, 1), order=2), tmp_path / "bar.vtu")
+    d = _example()
+    d["body"] = {"mesh": "bar.vtu", "insert": {"box": [[5, 5, 5], [6, 6, 6]]}}
+    scene = Scene.from_dict(d, base_dir=tmp_path)
+    with pytest.raises(SceneError, match=r"\[body.insert\] box \(\(5.0, 5.0, 5.0\), "
+                                         r"\(6.0, 6.0, 6.0\)\) holds no cell of the body"):
+        run_scene(scene, cache=False)
+
+
+# --- command line --------------------------------------------------------------------------------
+
+def test_modes_output_files_that_cannot_be_written(tmp_path, monkeypatch):
+    from modalsuper.cli import modes
+
+    target = tmp_path / "m.json"
+    target.write_text("{}")
+    monkeypatch.setattr(modes.os, "access", lambda p, mode: False)
+    with pytest.raises(InputError, match=r"--json '.*m.json' cannot be written: the file is read-only"):
+        modes.check_output_file("--json", target)
+    monkeypatch.undo()
+
+    def refuse(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(modes.tempfile, "NamedTemporaryFile", refuse)
+    with pytest.raises(InputError, match=r"--json '.*m.json' cannot be written: the folder "
+                                         r"'.*' is not writable \(Permission denied\)"):
+        modes.check_output_file("--json", target)
+
+
+def test_modes_insert_free_without_an_insert_box(tmp_path, capsys):
+    from modalsuper.cli import main
+    from modalsuper.geometry.io import save
+    from modalsuper.geometry.structured import box_mesh
+
+    mesh = save(box_mesh(1.0, 0.1, 0.1, n=(4, 1, 1), order=2), tmp_path / "bar.vtu")
+    assert main(["modes", str(mesh), "--insert-free", "x", "--no-cache", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["modalsuper modes: --insert-free needs an insert (--insert-box)"]
