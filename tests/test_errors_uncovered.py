@@ -236,3 +236,16 @@ def test_modes_insert_free_without_an_insert_box(tmp_path, capsys):
     assert main(["modes", str(mesh), "--insert-free", "x", "--no-cache", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["modalsuper modes: --insert-free needs an insert (--insert-box)"]
+
+
+def test_a_cache_folder_that_cannot_be_written_warns_once(tmp_path, monkeypatch):
+    """tests/test_cache_reliability.py covers this with chmod, which root ignores (it skips)."""
+    from modalsuper import cache as ms_cache
+    from modalsuper.errors import CacheWarning
+
+    monkeypatch.setattr(ms_cache, "_can_write", lambda folder: False)
+    with pytest.warns(CacheWarning, match=r"the modalsuper cache folder .*bases is not writable; "
+                                          r"results are computed but not stored \(set "
+                                          r"MODALSUPER_CACHE_DIR to a writable folder\)"):
+        assert ms_cache.usable_cache_dir(tmp_path, sub="bases", write=True) is None
+    assert ms_cache.usable_cache_dir(tmp_path, sub="bases", write=False) == tmp_path / "bases"
