@@ -249,3 +249,39 @@ def test_a_cache_folder_that_cannot_be_written_warns_once(tmp_path, monkeypatch)
                                           r"MODALSUPER_CACHE_DIR to a writable folder\)"):
         assert ms_cache.usable_cache_dir(tmp_path, sub="bases", write=True) is None
     assert ms_cache.usable_cache_dir(tmp_path, sub="bases", write=False) == tmp_path / "bases"
+
+
+def test_a_face_shared_by_three_cells_is_not_a_manifold():
+    from modalsuper.geometry.validate import check_body
+
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.2, 0.2, 1], [0.2, 0.2, -1], [0.3, 0.3, 2.0]])
+    check_body(Body(p[:5], [[0, 1, 2, 3], [0, 2, 1, 4]]))  # two cells on the face: fine
+    with pytest.raises(MeshError, match=r"a face is shared by 3 cells: the mesh is not a manifold"):
+        check_body(Body(p, [[0, 1, 2, 3], [0, 2, 1, 4], [0, 1, 2, 5]]))
+
+
+def test_box_mesh_origin_and_modes_vtu_arguments(tmp_path):
+    from modalsuper.geometry.structured import box_mesh
+    from modalsuper.modal.basis import ModalBasis
+    from modalsuper.fem.model import FEModel, Material
+    from modalsuper.report.vtu import write_modes_vtu
+
+    with pytest.raises(InputError, match=r"origin must be 3 finite coordinates in metres, "
+                                         r"got .*nan"):
+        box_mesh(1.0, 1.0, 1.0, n=1, origin=(0.0, np.nan, 0.0))
+    body = box_mesh(1.0, 0.2, 0.2, n=(3, 1, 1))
+    basis = ModalBasis.compute(FEModel.from_body(body, Material(1e6, 0.3, 1000.0)), n_modes=2)
+    with pytest.raises(InputError, match=r"path must end in \.vtu, got '.*modes\.vtk'"):
+        write_modes_vtu(body, basis, tmp_path / "modes.vtk")
+    other = box_mesh(1.0, 0.2, 0.2, n=(4, 1, 1))
+    with pytest.raises(InputError, match=rf"the basis has {basis.phi.shape[0]} DOFs but the body "
+                                         rf"has 3 \* {other.n_points} = {3 * other.n_points}"):
+        write_modes_vtu(other, basis, tmp_path / "modes.vtu")
+
+
+def test_an_unknown_demo_variant():
+    from modalsuper.workflows.demo import VARIANTS, run_variant
+
+    with pytest.raises(InputError, match=r"variant must be one of \[.*\], got 'donkey'"):
+        run_variant("donkey")
+    assert "donkey" not in VARIANTS
