@@ -14,7 +14,8 @@ import html
 import re
 from pathlib import Path
 
-__all__ = ["demo_markdown", "markdown_to_html", "write_report", "SAMPLING_RULE"]
+__all__ = ["demo_markdown", "tumbling_markdown", "markdown_to_html", "write_report",
+           "SAMPLING_RULE"]
 
 #: The sampling rule, stated in the report (`modalsuper.workflows.demo.sampling_plan`).
 SAMPLING_RULE = (
@@ -29,6 +30,7 @@ SAMPLING_RULE = (
 
 _NAMES = {"constrained": "Constrained horse (rigid block free along x; dim H0 = 1)",
           "free": "Free horse (no block; dim H0 = 6; rigid motion removed exactly)"}
+_TUMBLING_NAME = "Free horse (no block; dim H0 = 6; it bounces off the wall and tumbles)"
 
 
 def _f(x, fmt=".4g"):
@@ -78,6 +80,102 @@ def _impact_line(imp):
             f"modes, {imp['n_candidates']} candidate nodes)")
 
 
+_KINDS = ("mode", "rotation", "sideband", "unexplained")
+
+
+def _shares_cells(sh):
+    return [f"{sh['n_peaks']}"] + [
+        f"{_f(sh['count'].get(k), '.2f')} / {_f(sh['energy'].get(k), '.3f')}" for k in _KINDS]
+
+
+def tumbling_markdown(s) -> list:
+    """The free variant's tumbling section: lines of Markdown (empty without ``tumbling``).
+
+    Parameters
+    ----------
+    s : dict
+        ``variants.free`` of summary.json (`modalsuper.workflows.demo`), with
+        ``tumbling``, ``rotation`` and ``spectra_shares``.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> tumbling_markdown({})
+    []
+    """
+    tu = s.get("tumbling")
+    if not tu:
+        return []
+    ro, sp = s.get("rotation") or {}, s.get("spectra_shares") or {}
+    times = ", ".join(f"{a:.4g} s" for a, _ in tu["contact_times"][1:]) or "none"
+    L = ["### Tumbling: contacts and flights in the floating frame", "",
+         f"The horse is followed over the whole record (`tumbling_motion`): {tu['n_contacts']} "
+         f"contact(s) with the wall up to t = {tu['t_end']:.6g} s; re-contacts at {times}. "
+         "Each contact is solved in the linear theory about the body's current orientation, "
+         "each flight between contacts in the floating frame (finite rotation). The sensor "
+         "signals are the inertial velocities of this motion.", "",
+         f"- floating-frame model: **{tu['frame']}**: {tu['frame_note']} (the neglected "
+         "gyroscopic and centrifugal terms are of these relative sizes)",
+         f"- hand-over from each contact's linear theory to the floating frame: largest node "
+         f"offset {tu['handover_max_m']:.3g} m, largest energy jump {tu['energy_jump_max']:.2g}",
+         f"- energy: approach {tu['energy_approach_J']:.6g} J, first flight "
+         f"{_f(tu['energy_first_flight_J'], '.6g')} J, last flight "
+         f"{_f(tu['energy_last_flight_J'], '.6g')} J; largest variation within a flight "
+         f"{_f(tu['energy_flight_rel_variation_max'], '.2e')} (relative)"]
+    if tu.get("record_cut"):
+        L += [f"- the record ends at t = {tu['t_end']:.6g} s, at the next return to the wall "
+              f"(max_contacts = {tu['max_contacts']})"]
+    if ro:
+        L += [f"- rotation after the last contact: regime {ro['regime']}, period of the body "
+              f"angular velocity {_f(ro['period_s'], '.4g')} s, |Omega| "
+              f"{ro['omega_end']:.3g} rad/s; rotation angle at the end of the record "
+              f"{ro['angle_end_deg']:.1f} deg"]
+    L += [""]
+    rows = []
+    for k, f in enumerate(tu["flights"]):
+        v = ", ".join(f"{x:.3g}" for x in f["com_velocity"])
+        h = ", ".join(f"{x:.3g}" for x in f["angular_momentum"])
+        rows.append((k + 1, f"{f['t_start']:.4g}", f"{f['t_end']:.4g}", f"{f['energy_J']:.6g}",
+                     f"{f['energy_rel_variation']:.1e}", f"({v})", f"({h})",
+                     f"{f['handover_m']:.2g}", f"{f['energy_jump']:.2g}",
+                     f"{_f(f['coupling']['omega_ratio'], '.3g')}"))
+    L += _table(rows, ["flight", "from (s)", "to (s)", "energy (J)", "variation",
+                       "com velocity (m/s)", "angular momentum (kg m²/s)", "hand-over (m)",
+                       "energy jump", "Omega/omega_1"])
+    L += ["", "Centre-of-mass velocity and angular momentum about the centre of mass are "
+          "constant on each flight and jump at each contact (the wall's impulse); the energy "
+          "stays that of the approach (a rigid frictionless wall does no work).", ""]
+    if tu.get("notes"):
+        notes = tu["notes"]
+        L += ["Notes of the tumble:", ""] + [f"- {x}" for x in notes[:20]]
+        if len(notes) > 20:
+            L += [f"- ... {len(notes) - 20} more in summary.json"]
+        L += [""]
+    if sp:
+        L += ["### Spectra of the tumbling sensors", "",
+              f"The inertial sensor velocities (elastic and rigid) after the last contact "
+              f"(from t = {sp['t_start']:.4g} s) are identified against the rotating sensor's "
+              "predicted line spectrum (`rotating_line_spectrum` of the last flight): elastic "
+              "mode lines, rotation lines and sidebands f_k +- f_rot. Shares per kind, "
+              "count / energy:", ""]
+        rows = [[n] + _shares_cells(sh) for n, sh in sp["sensors"].items()]
+        rows.append(["**all sensors**"] + _shares_cells(sp["total"]))
+        L += _table(rows, ["sensor", "peaks"] + list(_KINDS))
+        L += [""]
+        only = [(n, sh["rotation_only"]) for n, sh in sp["sensors"].items()
+                if sh["rotation_only"]]
+        L += ["Peaks that only the rotation explains (the paper's \"peaks that cannot yet be "
+              "identified\"):", ""]
+        L += [f"- {n}: " + ", ".join(f"{x['freq_hz']:.4g} Hz ({x['label']})" for x in xs[:15])
+              + (f" ... (+{len(xs) - 15})" if len(xs) > 15 else "") for n, xs in only] \
+            or ["- none"]
+        L += [""]
+    return L
+
+
 def demo_markdown(summary, tables=None) -> str:
     """The demo report as Markdown.
 
@@ -115,8 +213,12 @@ def demo_markdown(summary, tables=None) -> str:
           + (" (**--quick** run: fewer modes, shorter record)" if st["quick"] else ""),
           "- variants: **constrained** (rigid block in the torso, free along x only: the "
           "paper's Fig. 3 / Table 2) and **free** (no block; the case the paper could not "
-          "analyse: its rigid motion is removed exactly through the modal coordinates before "
-          "the spectra)", ""]
+          + ("analyse: it bounces off the wall and tumbles, followed with the finite rotation "
+             "through every return to the wall; its spectra are those of the inertial sensor "
+             "signals, identified against the rotating sensor's line spectrum)"
+             if summary["variants"].get("free", {}).get("tumbling") else
+             "analyse: its rigid motion is removed exactly through the modal coordinates "
+             "before the spectra)"), ""]
     L += ["## Sampling", "",
           SAMPLING_RULE.format(fs_factor=st["fs_factor"], t_min=st["t_min"], t_max=st["t_max"],
                                n_resolve=st["n_resolve"]), ""]
@@ -140,7 +242,7 @@ def demo_markdown(summary, tables=None) -> str:
     L += [""]
 
     for v, s in summary["variants"].items():
-        L += [f"## {_NAMES.get(v, v)}", ""]
+        L += [f"## {_NAMES.get(v, v) if not s.get('tumbling') else _TUMBLING_NAME}", ""]
         imp, c, tr = s["impact"], s["conservation"], s["truncation"]
         L += [f"- dim H0 = {s['n_rigid']} ({', '.join(s['rigid_labels'])}); FE DOFs "
               f"{s['n_dofs']}; mesh {s['mesh']['n_nodes']} nodes, {s['mesh']['n_cells']} cells",
@@ -156,7 +258,9 @@ def demo_markdown(summary, tables=None) -> str:
               f"{tr['load_participation_omitted']:.3g}: a worst case that ignores the time "
               "shape of the force and is dominated by modes far above anything it excites.)",
               ""]
-        L += ["### Conservation", "",
+        L += tumbling_markdown(s)
+        L += ["### Conservation" + (" (linear theory of the first contact)"
+                                    if s.get("tumbling") else ""), "",
               f"- energy after the pulse {c['energy_J']:.6g} J (before: {c['energy_before_J']:.6g}"
               f" J, work of the wall force {c['work_J']:.6g} J); relative drift "
               f"{c['energy_rel_drift']:.2e}. "
@@ -186,7 +290,10 @@ def demo_markdown(summary, tables=None) -> str:
                            "predicted but missed", "precision", "recall"])
         L += ["", "Precision: share of the detected peaks explained by a predicted line; "
               "recall: share of the predicted lines (the exact line spectrum of the modal "
-              "solution, lines above the detection threshold) found among the peaks.", ""]
+              "solution, lines above the detection threshold) found among the peaks."
+              + (" For the tumbling horse the lines are the rotating sensor's (modes, "
+                 "rotation lines and sidebands) and the peaks are those after the last "
+                 "contact." if s.get("tumbling") else ""), ""]
         notes = [(n, x) for n, se in s["sensors"].items() for x in se["notes"]]
         if notes:
             L += ["Notes:", ""] + [f"- {n}: {x}" for n, x in notes[:40]]

@@ -12,10 +12,20 @@ energy and momentum are checked against the impulse. Two variants:
 
 - ``constrained``: a rigid block (`DEFAULT_INSERT_BOX`) in the torso, free
   along x only (the paper's Fig. 3 / Table 2; dim H0 = 1);
-- ``free``: no block (dim H0 = 6). The horse bounces and tumbles; its rigid
-  motion is removed exactly through the modal coordinates (``observe(...,
-  rigid=False)``, as `spectra.elastic_signals`) before the spectra. This is
-  the case the paper could not analyse.
+- ``free``: no block (dim H0 = 6). The horse bounces and tumbles. With the
+  contact wall it is followed over the whole record by
+  `modalsuper.floating.tumbling_motion`: each contact in the linear theory
+  about the body's current orientation, each flight in the floating frame
+  (centre of mass uniform, the finite Euler-Poinsot rotation, the elastic
+  modes in the body frame; the decoupled closed form, its coupling estimates
+  reported), every return of the hind end to the wall resolved (up to
+  ``DemoConfig.max_contacts``). The sensors record the inertial velocities
+  (``TumblingMotion.at``); the spectra are those of these signals after the
+  last contact, identified against `rotating_line_spectrum` of the last
+  flight (mode lines, rotation lines, sidebands). With ``wall = "pulse"`` the
+  free horse keeps the linear theory (rigid motion removed exactly through the
+  modal coordinates before the spectra). This is the case the paper could not
+  analyse.
 
 Sampling rule
 -------------
@@ -106,9 +116,35 @@ summary.json
         missed_modes, precision, recall (null when undefined), notes}}``.
     ``timings_s``
         Seconds per stage: ``body``, ``assemble``, ``modes`` (eigen-solve
-        or cache read), ``response``, ``spectra``, ``conservation``,
-        ``export`` and ``total``; ``cache_hit`` (bool) is kept in
+        or cache read), ``contact``, ``response``, ``spectra``, ``conservation``,
+        ``export`` and ``total`` (the free horse with the contact wall also
+        ``tumbling``: `tumbling_motion`); ``cache_hit`` (bool) is kept in
         ``basis_cache_hit`` next to it.
+    ``tumbling`` (free variant with the contact wall only)
+        ``n_contacts`` (the first included), ``contact_times`` ([[first touch,
+        start of the flight], ...] s), ``t_end`` (s, end of the motion),
+        ``record_cut`` (bool: the record ends at a return beyond
+        ``max_contacts``), ``handover_max_m`` and ``energy_jump_max`` (the
+        linearisation error at the hand-over of each contact to its flight),
+        ``energy_approach_J``, ``energy_first_flight_J``,
+        ``energy_last_flight_J``, ``energy_flight_rel_variation_max``,
+        ``frame`` (``"floating-decoupled"``), ``coupling_max`` and
+        ``frame_note`` (the coupling estimates, largest over the flights),
+        ``flights`` ([{t_start, t_end, energy_J, energy_rel_variation,
+        com_velocity, angular_momentum, handover_m, energy_jump, coupling}]),
+        ``note``, ``notes`` (`TumblingMotion.note` / ``.notes``),
+        ``max_contacts``.
+    ``rotation`` (idem)
+        After the last contact: ``regime``, ``period_s`` (of the body angular
+        velocity), ``precession_per_period_rad``, ``omega_end`` (rad/s),
+        ``angle_end_deg`` (angle of R at the end of the record, 0..180 deg),
+        ``angular_momentum`` (N m s, inertial).
+    ``spectra_shares`` (idem)
+        ``spectrum`` (``"rotating_line_spectrum"``), ``t_start`` (s),
+        ``sensors`` ({name: {n_peaks, count, energy (shares per kind: mode,
+        rotation, sideband, unexplained), rotation_only ([{freq_hz, label,
+        kind}]: the peaks only the rotation explains)}}), ``total`` (all
+        sensors).
 ``timings_s``
     ``total`` (s) of the whole demo, and ``write`` (report and files).
 ``figures``
@@ -131,8 +167,11 @@ results.h5
     /<variant>/time                        (n_t,) s, from the start of the pulse
     /<variant>/velocity/<sensor>           (3, n_t) m/s, full velocity (rigid part included)
     /<variant>/velocity_elastic/<sensor>   (3, n_t) m/s, the rigid (H0) part removed exactly
+                                           (tumbling free horse: minus c' + Omega x (x - c))
     /<variant>/spectrum/freq               (n_f,) Hz
     /<variant>/spectrum/<sensor>           (n_f,) m/s, sqrt(sum_c A_c^2) of the elastic part
+                                           (tumbling free horse: of the full inertial velocity
+                                           after the last contact)
     /<variant>/freq_hz                     (n_modes,) elastic frequencies
     /<variant>/contact/...                 the contact (`modalsuper.report.hdf5` layout)
     attrs of /<variant>: n_rigid, fs, t_spectrum_start, summary (JSON of the variant)
@@ -158,6 +197,7 @@ from ..errors import InputError
 from ..conservation import balance
 from ..contact import RigidWall, solve_contact
 from ..fem.constraints import MOTIONS, RigidInsert
+from ..floating.tumbling import MAX_CONTACTS, tumbling_motion
 from ..fem.model import FEModel, Material
 from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
 from ..loads import WallImpact
@@ -166,11 +206,12 @@ from ..report.markdown import write_report
 from ..report.vtu import write_modes_vtu
 from ..response.modal import modal_response, observe
 from ..response.truncation import truncation_report
-from ..sensors import SensorSet, paper_sensors
+from ..sensors import SensorSet, Signals, paper_sensors
 from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum, window_info
+from ..spectra.rotating import rotating_line_spectrum
 from ..spectra.peaks import mode_clusters
 from ..report.motion import Wall
-from .animate import ModalMotion, lowest_excited_mode, write_motion
+from .animate import ModalMotion, SwitchedMotion, lowest_excited_mode, write_motion
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -219,6 +260,10 @@ class DemoConfig:
     motion_frames, motion_fps : int, float
         Frames of the motion video and ParaView series, and the video's frame
         rate (`modalsuper.workflows.animate.write_motion`).
+    max_contacts : int
+        Most contacts of the free horse with the wall that `tumbling_motion`
+        resolves (the first included); at the next return the record ends, with
+        a note.
     """
 
     h: float = 0.15
@@ -238,6 +283,7 @@ class DemoConfig:
     wall: str = "contact"
     motion_frames: int = 40
     motion_fps: float = 10.0
+    max_contacts: int = MAX_CONTACTS
 
 
 DEFAULT = DemoConfig()
@@ -337,6 +383,10 @@ class VariantRun:
         The force on the body (the contact's, or the prescribed pulse).
     v0 : ndarray, shape (n_dofs,)
         Nodal velocity at t = 0, m/s (the approach).
+    motion : TumblingMotion or None
+        The free horse against the contact wall (`tumbling_motion`: every
+        contact and the floating-frame flights between them); its
+        ``at(sensors, t, "velocity")`` gave `velocity`. None otherwise.
     """
 
     summary: dict
@@ -355,6 +405,7 @@ class VariantRun:
     velocity_detail: object = None
     load: object = None
     v0: object = None
+    motion: object = None
 
     def to_dict(self) -> dict:
         """The JSON-ready summary of the variant."""
@@ -426,32 +477,67 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
                          t_max=config.t_max, window=config.window, pulse=pulse)
     fs, n_t = plan["fs"], plan["n_t"]
     sset = SensorSet.from_body(body, paper_sensors("velocity"))
-    kw = dict(v0=v0, model=model, projection="numba")
-    full = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", **kw)
-    elas = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", rigid=False, **kw)
-    t = full.t
-    velocity, velocity_el = full.signals, elas.signals
-    # the first seconds finely sampled for the figures (20 samples per period of the
-    # fastest mode), straight from the closed form
-    t_det = min(pulse + 4.0 / basis.freq[0], float(t[-1]))
-    dt_det = 1.0 / (20.0 * basis.freq[-1])
-    detail = observe(basis, load, sset, 0.0, dt_det, int(t_det / dt_det) + 2, "velocity",
-                     **kw).signals
-    tm["response"] = time.perf_counter() - t0
+    if variant == "free" and contact is not None:
+        tm["response"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        say(f"[{variant}] following the tumble (contacts and floating-frame flights) "
+            f"up to {plan['t_end']:.4g} s")
+        motion = tumbling_motion(basis, model, RigidWall(config.speed), contact,
+                                 t_end=plan["t_end"], max_contacts=config.max_contacts,
+                                 cache=cache, cache_dir=cache_dir)
+        for note in motion.notes:
+            log.info("[%s] %s", variant, note)
+        tm["tumbling"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        tr = _tumbling_record(motion, model, basis, sset, fs, plan["n_t"], config)
+        tm["response"] += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        t, velocity, velocity_el, detail = tr["t"], tr["velocity"], tr["elastic"], tr["detail"]
+        n_t = t.size
+        i0 = max(plan["i_spectrum"], int(np.searchsorted(t, motion.segments[-1].t_floating)))
+        post = velocity.samples(i0)
+        fr_last = motion.segments[-1].floating
+        zeros = np.zeros(basis.n_rigid)
+        line = line_spectrum(basis, (np.concatenate([zeros, fr_last.q_start]),
+                                     np.concatenate([zeros, fr_last.qd_start])), sset,
+                             quantity="velocity")
+        rotating = rotating_line_spectrum(fr_last, basis, sset, quantity="velocity")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            aliased = check_aliasing(line, fs, warn=False)
+            ident = identify(post, basis, rotating, window=config.window)
+        for w in caught:
+            log.warning("%s", w.message)
+        r_end = modal_response(basis, load, [float(contact.load.t[-1])], v0=v0, model=model,
+                               derivatives=(0, 1))
+    else:
+        motion = None
+        kw = dict(v0=v0, model=model, projection="numba")
+        full = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", **kw)
+        elas = observe(basis, load, sset, 0.0, 1.0 / fs, n_t, "velocity", rigid=False, **kw)
+        t = full.t
+        velocity, velocity_el = full.signals, elas.signals
+        # the first seconds finely sampled for the figures (20 samples per period of the
+        # fastest mode), straight from the closed form
+        t_det = min(pulse + 4.0 / basis.freq[0], float(t[-1]))
+        dt_det = 1.0 / (20.0 * basis.freq[-1])
+        detail = observe(basis, load, sset, 0.0, dt_det, int(t_det / dt_det) + 2, "velocity",
+                         **kw).signals
+        tm["response"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    i0 = plan["i_spectrum"]
-    while t[i0] < pulse:  # first sample at or after the end of the pulse
-        i0 += 1
-    post = velocity_el.samples(i0)
-    r_end = modal_response(basis, load, [t[i0]], v0=v0, model=model, derivatives=(0, 1))
-    line = line_spectrum(basis, r_end, sset, quantity="velocity")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        aliased = check_aliasing(line, fs, warn=False)
-        ident = identify(post, basis, line, window=config.window)
-    for w in caught:
-        log.warning("%s", w.message)
+        t0 = time.perf_counter()
+        i0 = plan["i_spectrum"]
+        while t[i0] < pulse:  # first sample at or after the end of the pulse
+            i0 += 1
+        post = velocity_el.samples(i0)
+        r_end = modal_response(basis, load, [t[i0]], v0=v0, model=model, derivatives=(0, 1))
+        line = line_spectrum(basis, r_end, sset, quantity="velocity")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            aliased = check_aliasing(line, fs, warn=False)
+            ident = identify(post, basis, line, window=config.window)
+        for w in caught:
+            log.warning("%s", w.message)
     freq_s, A = amplitude_spectrum(post.values, fs, window=config.window, axis=-1)
     spectrum = np.sqrt((A**2).sum(axis=1))
     res_hz = next(iter(ident.values()))["resolution_hz"] if ident else float("nan")
@@ -502,13 +588,134 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
         sensors=sensors,
         timings_s=dict(tm, total=sum(tm.values())), basis_cache_hit=hit,
     )
+    if motion is not None:
+        summary["tumbling"], summary["rotation"], summary["spectra_shares"] = \
+            _tumbling_summary(motion, model, config, ident, plan["t_end"])
+        say(f"[{variant}] {motion.note}")
     say(f"[{variant}] fs {fs:g} Hz, T {t[-1]:.4g} s ({n_t} samples); conservation: "
         f"energy drift {bal.energy_drift:.2e}, momentum error {bal.momentum_error:.2e}")
     return VariantRun(summary=jsonable(summary), body=body, model=model, basis=basis,
                       table=basis.table(model), t=t, velocity=velocity,
                       velocity_elastic=velocity_el, spec_freq=freq_s, spectrum=spectrum,
                       balance=bal, i_spectrum=i0, contact=contact, velocity_detail=detail,
-                      load=load, v0=v0)
+                      load=load, v0=v0, motion=motion)
+
+
+def _com_velocity(motion, model, basis, t):
+    """Centre-of-mass velocity (n_t, 3), m/s, at any times of a `TumblingMotion`.
+
+    On a flight the floating frame's constant c'; during a contact the linear
+    theory's H0 velocity of its segment, both turned into the inertial frame.
+    """
+    T6 = model.rigid_modes()
+    MT6 = model.M @ T6
+    P = np.linalg.lstsq(T6.T @ MT6, MT6.T @ basis.phi0, rcond=None)[0]  # phi0 q = T6 P q
+    segs = motion.segments
+    k = np.clip(np.searchsorted([s.t0 for s in segs], t, side="right") - 1, 0, len(segs) - 1)
+    out = np.empty((t.size, 3))
+    for j, seg in enumerate(segs):
+        idx = np.flatnonzero(k == j)
+        fly = t[idx] >= seg.t_floating
+        out[idx[fly]] = seg.rotation @ seg.floating.com_velocity
+        i_c = idx[~fly]
+        if i_c.size:
+            r = modal_response(basis, seg.contact.load, t[i_c] - seg.t0,
+                               q_init=seg.contact.q_init, qd_init=seg.contact.qd_init,
+                               derivatives=(1,))
+            out[i_c] = (P @ np.asarray(r.qd)[:basis.n_rigid])[:3].T @ seg.rotation.T
+    return out
+
+
+def _tumbling_record(motion, model, basis, sset, fs, n_t, config):
+    """The free horse's sensor record from a `TumblingMotion`.
+
+    ``velocity``: the inertial velocities (``motion.at``), at ``t = i / fs`` up to
+    the end of the motion; ``elastic``: the same minus the rigid-body velocity
+    field at the sensor's current position, ``c' + Omega x (x - c)``; ``detail``:
+    the velocities at 20 samples per period of the fastest mode up to four
+    periods of the lowest after the last contact.
+    """
+    t = np.arange(n_t) / fs
+    t = t[t <= motion.t_end]
+    velocity = motion.at(sset, t, "velocity")
+    x = np.asarray(sset.positions)[:, :, None] + motion.at(sset, t, "displacement").values
+    c, _, W = motion.rigid(t)
+    cd = _com_velocity(motion, model, basis, t)
+    rigid = cd.T[None] + np.cross(W.T[None], x - c.T[None], axis=1)
+    elastic = Signals(t=t, values=velocity.values - rigid, names=velocity.names,
+                      positions=velocity.positions, quantity="velocity")
+    t_last = motion.segments[-1].t_floating
+    t_det = min(t_last + 4.0 / basis.freq[0], float(t[-1]))
+    dt_det = 1.0 / (20.0 * basis.freq[-1])
+    td = np.arange(int(t_det / dt_det) + 2) * dt_det
+    detail = motion.at(sset, td[td <= motion.t_end], "velocity")
+    return dict(t=t, velocity=velocity, elastic=elastic, detail=detail)
+
+
+def _angle_deg(R):
+    """Rotation angle of each R (n_t, 3, 3), degrees, in [0, 180]."""
+    tr = np.trace(R, axis1=1, axis2=2)
+    return np.degrees(np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0)))
+
+
+def _tumbling_summary(motion, model, config, ident, t_record):
+    """The ``tumbling``, ``rotation`` and ``spectra_shares`` entries of the free variant."""
+    mass = float(model.total_mass)
+    e_approach = 0.5 * mass * config.speed ** 2
+    flights = []
+    for k, seg in enumerate(motion.segments):
+        last = k == len(motion.segments) - 1
+        if seg.t_floating >= seg.t_end:
+            continue            # the record ends during this contact
+        tf = np.linspace(seg.t_floating, seg.t_end, 9 if last else 10)
+        tf = tf if last else tf[:-1]            # seg.t_end is the next contact's start
+        e = motion.energy(tf)
+        c = seg.floating.coupling
+        flights.append(dict(
+            t_start=float(seg.t_floating), t_end=float(seg.t_end), energy_J=float(e[0]),
+            energy_rel_variation=float(np.ptp(e) / abs(e[0])),
+            com_velocity=motion.momentum(tf[:1])[0] / mass,
+            angular_momentum=motion.angular_momentum(tf[:1])[0],
+            handover_m=float(seg.handover), energy_jump=float(seg.energy_jump),
+            coupling={key: c.get(key) for key in ("omega_ratio", "omega_ratio_squared",
+                                                  "vibration_angular_momentum",
+                                                  "theta_start")}))
+    worst = {key: max((f["coupling"][key] or 0.0) for f in flights) for key in
+             ("omega_ratio", "omega_ratio_squared", "vibration_angular_momentum")}
+    tumbling = dict(
+        n_contacts=len(motion.segments), contact_times=motion.contact_intervals,
+        t_end=float(motion.t_end), record_cut=bool(motion.t_end < t_record - 1e-9),
+        handover_max_m=max(float(s.handover) for s in motion.segments),
+        energy_jump_max=max(abs(float(s.energy_jump)) for s in motion.segments),
+        energy_approach_J=e_approach,
+        energy_first_flight_J=flights[0]["energy_J"] if flights else None,
+        energy_last_flight_J=flights[-1]["energy_J"] if flights else None,
+        energy_flight_rel_variation_max=max(f["energy_rel_variation"] for f in flights)
+        if flights else None,
+        frame="floating-decoupled", coupling_max=worst,
+        frame_note=("decoupled closed form on every flight (c(t) uniform, R(t) the "
+                    "Euler-Poinsot rotation, the elastic modes in the body frame): the largest "
+                    f"coupling estimates over the flights are Omega/omega_1 = "
+                    f"{worst['omega_ratio']:.3g}, (Omega/omega_1)^2 = "
+                    f"{worst['omega_ratio_squared']:.3g} and a vibration angular momentum of "
+                    f"{100 * worst['vibration_angular_momentum']:.3g} % of |L|"),
+        flights=flights, note=motion.note, notes=list(motion.notes),
+        max_contacts=int(config.max_contacts))
+    seg = motion.segments[-1]
+    rot = seg.floating.rotation
+    _, R, W = motion.rigid([motion.t_end])
+    rotation = dict(regime=rot.regime, period_s=float(rot.period),
+                    precession_per_period_rad=float(rot.precession_per_period),
+                    omega_end=np.linalg.norm(W[0]), angle_end_deg=float(_angle_deg(R)[0]),
+                    angular_momentum=seg.rotation @ np.asarray(rot.angular_momentum))
+    per = {}
+    for name, r in ident.items():
+        per[name] = dict(r.shares, rotation_only=[
+            dict(freq_hz=float(p), label=lb.text, kind=lb.kind)
+            for p, lb in zip(r.peaks_hz, r.labels) if lb.kind in ("rotation", "sideband")])
+    shares = dict(spectrum="rotating_line_spectrum", t_start=float(seg.t_floating),
+                  sensors=per, total=ident.shares())
+    return tumbling, rotation, shares
 
 
 def _impact(config, contact, load, pulse, r_end, model):
@@ -555,6 +762,29 @@ def _write_h5(runs, path):
     return write_h5(path, fill)
 
 
+def _flight_mask(motion, t):
+    """True where the times `t` lie on a flight (not in a contact) of a `TumblingMotion`."""
+    segs = motion.segments
+    k = np.clip(np.searchsorted([s.t0 for s in segs], t, side="right") - 1, 0, len(segs) - 1)
+    return t >= np.array([s.t_floating for s in segs])[k]
+
+
+def _rigid_series(r, n=1500):
+    """Arrays of the free horse's rigid-motion figures (`plot_rigid_motion`, `plot_rotation_angle`)."""
+    m = r.motion
+    last = m.contact_intervals[-1][1]
+    t_show = min(m.t_end, last + max(2.0, 0.5 * last))
+    t = np.linspace(0.0, t_show, n)
+    fly = _flight_mask(m, t)
+    h = np.full((3, n), np.nan)
+    h[:, fly] = m.angular_momentum(t[fly]).T
+    cd = _com_velocity(m, r.model, r.basis, t).T
+    t_all = np.linspace(0.0, m.t_end, 3 * n)
+    _, R, _ = m.rigid(t_all)
+    return dict(t=t, com_velocity=cd, angular_momentum=h, t_angle=t_all,
+                angle_deg=_angle_deg(R))
+
+
 def _figure_tasks(runs, plot):
     """(file name, builder, args, kwargs) of every demo figure."""
     tasks = []
@@ -564,6 +794,8 @@ def _figure_tasks(runs, plot):
                       dict(n=100)))
         shade = [(e["t_start"], e["t_end"]) for e in s["impact"].get("episodes", [])] or \
             [(0.0, s["impact"]["duration"])]
+        if r.motion is not None:      # every contact of the tumble
+            shade = [tuple(c) for c in r.motion.contact_intervals]
         # the contact and four periods of the lowest elastic mode
         t_detail = min(shade[-1][1] + 4.0 / r.basis.freq[0], float(r.t[-1]))
         f_zoom = min(1.5 * r.basis.freq[min(9, r.basis.n_modes - 1)], s["record"]["nyquist_hz"])
@@ -577,9 +809,22 @@ def _figure_tasks(runs, plot):
                                f_max=s["record"]["nyquist_hz"], f_zoom=f_zoom,
                                title=f"{v}: {sn}")))
         b = r.balance
+        keep = np.ones(b.t.size, dtype=bool)
+        if r.motion is not None:   # the linear theory of the first contact holds up to the return
+            keep = b.t <= r.motion.segments[0].t_end
         tasks.append((f"{v}_conservation.png", plot.plot_conservation,
-                      (b.t, b.energy, b.momentum[:3], b.momentum[3:]),
+                      (b.t[keep], b.energy[keep], b.momentum[:3, keep], b.momentum[3:, keep]),
                       dict(pulse=(b.t_start, b.t_end))))
+        if r.motion is not None:
+            rs = _rigid_series(r)
+            contacts = [tuple(c) for c in r.motion.contact_intervals]
+            tasks.append((f"{v}_rigid_motion.png", plot.plot_rigid_motion,
+                          (rs["t"], rs["com_velocity"], rs["angular_momentum"]),
+                          dict(contacts=contacts, title=f"{v}: centre of mass and angular "
+                               f"momentum ({len(contacts)} contacts)")))
+            tasks.append((f"{v}_rotation.png", plot.plot_rotation_angle,
+                          (rs["t_angle"], rs["angle_deg"]),
+                          dict(contacts=contacts, title=f"{v}: rotation angle of the body")))
         c = r.contact
         if c is not None:
             eh = c.energy_history
@@ -626,11 +871,24 @@ def _motion(r, variant, out, config, pictures):
     else:   # the prescribed pulse pushes the nose (-x side) as the wall would
         wall = Wall(np.array([1.0, 0.0, 0.0]), float(r.body.points[:, 0].min()))
     number, freq = lowest_excited_mode(r.basis, r.load, span[1], v0=r.v0, model=r.model)
-    note = ("linear theory: rigid rotation linearised" if r.basis.n_rigid > 3 else
-            "the rigid block moves along x only")
-    info = write_motion(ModalMotion(r.basis, r.load, v0=r.v0, model=r.model), r.body, out,
-                        variant, t_contact=span, period=1.0 / freq,
-                        n_frames=config.motion_frames, fps=config.motion_fps, wall=wall,
+    linear = ModalMotion(r.basis, r.load, v0=r.v0, model=r.model)
+    n_periods = 3.0
+    if r.motion is not None:
+        # the approach (t < 0) in the linear theory (a uniform translation), then the tumble;
+        # the frames run to two periods after the last contact
+        motion = SwitchedMotion(linear, r.motion, 0.0)
+        last = r.motion.contact_intervals[-1][1]
+        n_periods = max(3.0, (min(last + 2.0 / freq, r.motion.t_end) - span[1]) * freq)
+        n = len(r.motion.segments)
+        note = (f"floating frame: finite rotation, {n} contact{'s' if n != 1 else ''}, "
+                "each return resolved")
+    else:
+        motion = linear
+        note = ("linear theory: rigid rotation linearised" if r.basis.n_rigid > 3 else
+                "the rigid block moves along x only")
+    info = write_motion(motion, r.body, out, variant, t_contact=span, period=1.0 / freq,
+                        n_periods=n_periods, n_frames=config.motion_frames,
+                        fps=config.motion_fps, wall=wall,
                         title=f"{variant} horse", notes=(note, f"{config.wall} wall"),
                         strip_dir=out / "figures", pictures=pictures)
     info["mode"] = dict(number=number, freq_hz=freq)
