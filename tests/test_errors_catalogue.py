@@ -196,3 +196,25 @@ def test_the_parser_sees_a_broken_entry():
 ])
 def test_module_file_resolves_the_longest_module_prefix(where, name):
     assert module_file(where) == PKG / name
+
+
+def test_every_warning_the_package_issues_is_in_the_family():
+    # each warnings.warn(...) call names a category of the ModalsuperWarning family (a call
+    # without one would issue a plain UserWarning, outside the family)
+    import ast
+    import modalsuper.errors as errors
+    family = {name for name, obj in vars(errors).items()
+              if isinstance(obj, type) and issubclass(obj, errors.ModalsuperWarning)}
+    family |= {"LockingWarning", "AliasWarning", "OutputWarning", "CacheWarning"}
+    root = Path(__file__).resolve().parents[1] / "modalsuper"
+    bad = []
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr == "warn" and getattr(node.func.value, "id", "") == "warnings"):
+                cat = node.args[1] if len(node.args) > 1 else next(
+                    (k.value for k in node.keywords if k.arg == "category"), None)
+                name = getattr(cat, "id", getattr(cat, "attr", None))
+                if name not in family:
+                    bad.append(f"{path.relative_to(root)}:{node.lineno} ({name})")
+    assert not bad, f"warnings outside the ModalsuperWarning family: {bad}"

@@ -13,6 +13,7 @@ import pytest
 pytestmark = pytest.mark.gmsh
 gmsh = pytest.importorskip("gmsh", reason="the built-in shapes need the optional gmsh extra")
 
+from modalsuper.errors import CacheWarning  # noqa: E402
 from modalsuper.geometry import Body, check_body  # noqa: E402
 from modalsuper.geometry.validate import boundary_nodes  # noqa: E402
 from modalsuper.geometry import _gmsh  # noqa: E402
@@ -339,7 +340,7 @@ def test_cache_corrupted_file_warns_and_remeshes(tmp_path, monkeypatch, damage):
     data = path.read_bytes()
     path.write_bytes({"garbage": b"not a zip file" * 10, "truncate": data[: len(data) // 2],
                       "empty": b""}[damage])
-    with pytest.warns(RuntimeWarning, match="corrupted"):
+    with pytest.warns(CacheWarning, match="corrupted"):
         again = bar(1.0, 0.2, 0.1, h=0.1)
     assert_same(fresh, again)
     with warnings.catch_warnings():

@@ -319,7 +319,7 @@ def load_mesh(path, *, drop_orphans: bool = False, merge: bool = False) -> Body:
     if dropped:
         warnings.warn(
             f"load_mesh: dropped non-tetrahedral cells from {path.name}: {dropped}",
-            stacklevel=2,
+            ModalsuperWarning, stacklevel=2,
         )
     cells = np.concatenate([b.data for _, b in blocks]).astype(np.int64)
     points = np.asarray(mesh.points, dtype=np.float64)
@@ -353,7 +353,8 @@ def load_mesh(path, *, drop_orphans: bool = False, merge: bool = False) -> Body:
         used[body.cells.ravel()] = True
         if not used.all():
             new = np.cumsum(used) - 1
-            warnings.warn(f"load_mesh: dropped {int((~used).sum())} orphan node(s)", stacklevel=2)
+            warnings.warn(f"load_mesh: dropped {int((~used).sum())} orphan node(s)",
+                          ModalsuperWarning, stacklevel=2)
             body = Body(body.points[used], new[body.cells], regions=body.regions,
                         landmarks=body.landmarks,
                         node_sets={k: new[v[used[v]]] for k, v in body.node_sets.items()})
@@ -361,7 +362,7 @@ def load_mesh(path, *, drop_orphans: bool = False, merge: bool = False) -> Body:
     if n_flipped:
         warnings.warn(
             f"load_mesh: flipped {n_flipped} negatively oriented cell(s) of {path.name}",
-            stacklevel=2,
+            ModalsuperWarning, stacklevel=2,
         )
         body = replace(body, cells=cells)
     return check_body(body)

@@ -118,7 +118,7 @@ from ..tolerances import REPRESENT_RTOL
 from . import _penalty_kernel as _k
 from .direct import (CD_SAFETY, POWER_ITERATIONS, StabilityError, estimate_omega_max,
                      observation_rows)
-from ..errors import InputError, InputTypeError
+from ..errors import InputError, InputTypeError, ModalsuperWarning
 
 try:  # the lumped mass is moving to the fem stage
     from ..fem import lumped_mass
@@ -623,7 +623,8 @@ def integrate_penalty_wall(model, wall, t_end, *, dt=None, safety=DEFAULT_SAFETY
     episodes = _episodes(f_step, g_step, dt)
     if episodes and not np.isfinite(episodes[-1].t_end):
         warnings.warn(f"the body is still in contact with the wall at t_end={t_end!r} s; "
-                      "lengthen t_end for the separation and the energy after", stacklevel=2)
+                      "lengthen t_end for the separation and the energy after", ModalsuperWarning,
+                      stacklevel=2)
     u_end = q.copy() if T is None else np.asarray(T @ q)
     v_end = v.copy() if T is None else np.asarray(T @ v)
     p_end = m_nodal * v_end if mass == "lumped" else model.M @ v_end  # the run's momentum

@@ -19,7 +19,7 @@ from .. import _gmsh
 from ..body import Body
 from ..validate import MeshError, boundary_nodes
 from ._cad import Ellipsoid
-from ...errors import InputError, InputTypeError
+from ...errors import InputError, InputTypeError, ModalsuperWarning
 
 __all__ = [
     "mesh_parts",
@@ -175,7 +175,7 @@ def finish(body: Body, landmarks: dict, *, scale: float, name: str) -> Body:
         locate_points(body, np.array([landmarks[k] for k in names]), names=names)
     except OutsideBodyError as exc:
         warnings.warn(f"{name} landmark(s) outside the mesh ({exc}); use a smaller h",
-                      RuntimeWarning, stacklevel=3)
+                      ModalsuperWarning, stacklevel=3)
     patch = wall_patch(body, WALL_PATCH_DEPTH * scale)
     return body.with_landmarks(**landmarks).with_node_sets(wall_patch=patch)
 

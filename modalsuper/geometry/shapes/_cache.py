@@ -8,7 +8,7 @@ old files are never read as if they were current.
 
 Location: the ``meshes`` sub-folder of `modalsuper.cache.cache_dir`. Files
 are written atomically (`modalsuper.cache.atomic_path`); a file that cannot be
-read back is reported with a `RuntimeWarning` and the mesh is rebuilt.
+read back is reported with a `CacheWarning` and the mesh is rebuilt.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 from ... import cache as _cache
 from ..body import Body
 from ..validate import check_body
-from ...errors import InputError
+from ...errors import CacheWarning, InputError
 
 __all__ = ["FORMAT_VERSION", "cache_dir", "cache_key", "cached_body", "save_body", "load_body"]
 
@@ -135,13 +135,13 @@ def cached_body(kind: str, params: dict, build: Callable[[], Body], *, cache: bo
             warnings.warn(
                 f"cached mesh {path} is unreadable or corrupted ({type(exc).__name__}: {exc}); "
                 "remeshing and overwriting it",
-                RuntimeWarning,
+                CacheWarning,
                 stacklevel=3,
             )
     body = build()
     try:
         save_body(path, body, meta)
     except OSError as exc:
-        warnings.warn(f"could not write the mesh cache file {path}: {exc}", RuntimeWarning,
+        warnings.warn(f"could not write the mesh cache file {path}: {exc}", CacheWarning,
                       stacklevel=3)
     return body
