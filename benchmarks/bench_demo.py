@@ -58,7 +58,8 @@ def run_demo(kind, quick, env, out_root):
         cmd.insert(4, "--quick")
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    # cwd outside the repository: `python -m` puts the cwd first on sys.path, ahead of PYTHONPATH
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=out_root)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
@@ -138,7 +139,10 @@ def main(argv=None):
     p.add_argument("--cold", action="store_true", help="start with empty caches (one cold run)")
     p.add_argument("--figures", action="store_true", help="also time the figure stage alone")
     args = p.parse_args(argv)
-    head = f"{machine()} | load average at start {os.getloadavg()}"
+    import modalsuper
+
+    head = (f"{machine()} | modalsuper from {Path(modalsuper.__file__).parent} | load average "
+            f"at start {tuple(round(x, 2) for x in os.getloadavg())}")
     print(head)
     work = Path(tempfile.mkdtemp(prefix="bench_demo-"))
     env = dict(os.environ)
