@@ -6,14 +6,17 @@ installs them when missing) and checked as a reader would see it at 1280 px:
 - every ``<img>`` loaded (``complete`` and ``naturalWidth > 0``), and every figure listed in
   ``summary.json`` is on the page;
 - every link resolves: a local ``href`` names an existing file (and, with a ``#fragment`` into
-  this page, an existing element), an anchor ``#id`` names an element of the page; links to
-  other sites are not fetched (the test runs offline);
+  this page, an existing element), an anchor ``#id`` names an element of the page, and the
+  ``src`` of every ``<video>``, ``<audio>`` and ``<source>`` (the motion video) names an existing
+  file; links to other sites are not fetched (the test runs offline);
+- every ``<video>`` loaded its metadata (``readyState >= 1``, no ``error``: the browser can
+  play it);
 - no horizontal overflow at 1280 px (``scrollWidth <= innerWidth``);
 - a full-page screenshot is written next to the test's output, and its path printed.
 
 `page_problems` does the checks and returns what is wrong as one line per problem; a second test
-feeds it a copy of the report with a broken image, a dead link, a dead anchor and an overflowing
-block, so the checks are known to fail when they should.
+feeds it a copy of the report with a broken image, a dead link, a dead anchor, a missing video
+and an overflowing block, so the checks are known to fail when they should.
 
 Without Chromium the tests skip with the reason, except in CI (environment variable ``CI`` set),
 where a missing browser is a failure: CI must run them.
@@ -94,6 +97,13 @@ def demo_dir(tmp_path_factory, driver):
     return out
 
 
+def _videos_settled(drv):
+    """True once every <video> has its metadata or an error (selenium wait condition)."""
+    return drv.execute_script(
+        "return Array.from(document.querySelectorAll('video'))"
+        ".every(v => v.readyState >= 1 || v.error !== null);")
+
+
 def _images_settled(drv):
     """True once every <img> finished loading or failing (selenium wait condition)."""
     return drv.execute_script(
@@ -121,7 +131,8 @@ def page_problems(drv, path):
     problems : list of str
         One line per broken image, unresolved link or overflow.
     info : dict
-        ``images`` (src of every <img>), ``links`` (every href as written), ``external``
+        ``images`` (src of every <img>), ``links`` (every href as written), ``media`` (src
+        of every <video>, <audio>, <source>), ``external``
         (links to other sites, not fetched), ``scroll_width``, ``inner_width`` (px).
     """
     path = Path(path).resolve()
@@ -131,6 +142,9 @@ def page_problems(drv, path):
         " i.naturalWidth]);")
     links = drv.execute_script(
         "return Array.from(document.querySelectorAll('a[href]')).map(a => a.getAttribute('href'));")
+    media = drv.execute_script(
+        "return Array.from(document.querySelectorAll('video[src], audio[src], source[src]'))"
+        ".map(e => e.getAttribute('src'));")
     scroll_w, inner_w = drv.execute_script(
         "return [Math.max(document.documentElement.scrollWidth, document.body.scrollWidth),"
         " window.innerWidth];")
@@ -139,7 +153,7 @@ def page_problems(drv, path):
         if not (complete and natural_w > 0):
             problems.append(f"image not loaded: {src!r} (complete={complete}, "
                             f"naturalWidth={natural_w})")
-    for href in links:
+    for href in links + media:
         parts = urlsplit(href)
         if parts.scheme in ("http", "https", "mailto"):
             external.append(href)
@@ -159,9 +173,20 @@ def page_problems(drv, path):
                 "document.getElementsByName(arguments[0]).length > 0;", frag)
             if not found:
                 problems.append(f"anchor without a target: {href!r}")
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    WebDriverWait(drv, TIMEOUT_S).until(_videos_settled)
+    videos = drv.execute_script(
+        "return Array.from(document.querySelectorAll('video')).map(v => [v.currentSrc ||"
+        " v.getAttribute('src'), v.readyState, v.error && v.error.code]);")
+    for src, state, error in videos:
+        if state < 1 or error is not None:
+            problems.append(f"video not loaded: {Path(urlsplit(src).path).name!r} "
+                            f"(readyState={state}, error={error})")
     if scroll_w > inner_w:
         problems.append(f"horizontal overflow at {inner_w} px: the page is {scroll_w} px wide")
-    info = dict(images=[i[0] for i in imgs], links=links, external=external,
+    info = dict(images=[i[0] for i in imgs], links=links, media=media, external=external,
+                videos=[v[0] for v in videos],
                 scroll_width=scroll_w, inner_width=inner_w)
     return problems, info
 
@@ -194,22 +219,25 @@ def test_report_in_chromium(driver, demo_dir, tmp_path, record_property):
 
 
 def test_checks_catch_a_broken_page(driver, demo_dir, tmp_path):
-    """A copy of the report with one fault of each kind: `page_problems` names all four."""
+    """A copy of the report with one fault of each kind: `page_problems` names each."""
     html = (demo_dir / "report.html").read_text()
-    shutil.copytree(demo_dir / "figures", tmp_path / "figures")
+    tmp_path = tmp_path / "copy"
+    shutil.copytree(demo_dir, tmp_path)
     faults = ('<img alt="gone" src="figures/no_such_figure.png">'
               '<a href="no_such_file.h5">a dead link</a>'
               '<a href="#no-such-section">a dead anchor</a>'
               '<a id="here" href="#here">a live anchor</a>'
               '<a href="summary.json">a live link</a>'
+              '<video controls src="no_such_motion.mp4"></video>'
               '<pre style="overflow:visible;white-space:pre">' + "x" * 400 + "</pre>")
-    (tmp_path / "summary.json").write_text("{}")
     (tmp_path / "report.html").write_text(html.replace("</body>", faults + "</body>", 1))
     problems, info = page_problems(driver, tmp_path / "report.html")
-    assert len(problems) == 4, "\n".join(problems)
+    assert len(problems) == 6, "\n".join(problems)
     assert "no_such_figure.png" in problems[0]
     assert "no_such_file.h5" in problems[1]
     assert "#no-such-section" in problems[2]
-    assert problems[3].startswith("horizontal overflow at 1280 px")
+    assert "no_such_motion.mp4" in problems[3]
+    assert problems[4].startswith("video not loaded: 'no_such_motion.mp4'")
+    assert problems[5].startswith("horizontal overflow at 1280 px")
     assert "figures/no_such_figure.png" in info["images"]
     assert {"#here", "summary.json"} <= set(info["links"])
