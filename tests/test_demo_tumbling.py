@@ -80,18 +80,33 @@ def test_velocity_signals_are_the_motion_at_those_times(free):
 
 
 @pytest.mark.gmsh
-def test_the_elastic_velocity_is_small_next_to_the_rigid_motion(free):
-    """velocity_elastic: the sensor velocity minus c' + Omega x (x - c); on a flight the
-    rigid part is the floating frame's, so what is left is the vibration."""
-    v, ve = free.velocity.values, free.velocity_elastic.values
-    i = np.searchsorted(free.t, free.motion.segments[-1].t_floating) + 1
-    rigid = v[:, :, i:] - ve[:, :, i:]
-    assert np.abs(ve[:, :, i:]).max() < np.abs(rigid).max()
-    assert np.abs(ve[:, :, i:]).max() > 0
+def test_the_elastic_velocity_is_the_body_frame_vibration(free):
+    """velocity_elastic = v - (c' + Omega x (x - c)), which on a flight is R u_e': its
+    length per sensor is that of the body-frame modal velocity C phi q_e'(t) (oracle:
+    the last flight's elastic state, evolved by hand)."""
+    from modalsuper.sensors import SensorSet, paper_sensors
+
+    seg = free.motion.segments[-1]
+    fr, basis = seg.floating, free.basis
+    sset = SensorSet.from_body(free.body, paper_sensors("velocity"))
+    rows = np.asarray(sset.C @ basis.phi).reshape(len(sset.names), 3, -1)
+    t = free.t
+    idx = np.searchsorted(t, seg.t_floating) + np.array([1, 7, 500, t.size // 2])
+    for i in idx:
+        dt = t[i] - seg.t0 - fr.t_start
+        qd = fr.qd_start * np.cos(fr.omega * dt) - fr.q_start * fr.omega * np.sin(fr.omega * dt)
+        want = np.linalg.norm(rows @ qd, axis=1)
+        got = np.linalg.norm(free.velocity_elastic.values[:, :, i], axis=1)
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12, err_msg=f"t = {t[i]}")
+    assert free.velocity_elastic.values[:, :, idx].any()
 
 
 @pytest.mark.gmsh
 def test_no_boundary_node_inside_the_wall_during_flights(free):
+    """Sampled on every flight: no boundary node deeper in the wall than the hand-over of
+    that flight (the floating frame starts from the contact's linear theory, off by up to
+    `TumblingSegment.handover`, the allowance `wall_return` grants), nor than the contact
+    solver's own penetration bound (tests/test_demo.py: 1e-3 speed duration)."""
     from modalsuper.geometry.validate import boundary_nodes
 
     m, c = free.motion, free.contact
@@ -99,13 +114,17 @@ def test_no_boundary_node_inside_the_wall_during_flights(free):
     d = float(c.wall.plane_offset(free.body))
     nb = boundary_nodes(free.body.cells)
     X = np.asarray(free.body.points)[nb]
-    t = np.concatenate(_flight_times(m, 8))
-    u, _, _ = m.fields(t)
-    gap = np.einsum("j,pjt->pt", n, X[:, :, None] + u[nb]) - d
     imp = free.summary["impact"]
-    # the contact solver's own penetration bound (tests/test_demo.py): 1e-3 speed duration
-    assert gap.min() >= -1e-3 * imp["speed"] * imp["duration"], gap.min()
-    assert gap.min() < 0.05     # and the horse does come close to it (the re-contacts)
+    bound = 1e-3 * imp["speed"] * imp["duration"]
+    worst = []
+    for seg, tf in zip(m.segments, _flight_times(m, 8)):
+        tf = np.concatenate([[seg.t_floating + 1e-9], tf])     # the start of the flight too
+        u, _, _ = m.fields(tf)
+        gap = np.einsum("j,pjt->pt", n, X[:, :, None] + u[nb]) - d
+        worst.append((float(gap.min()), float(tf[np.argmin(gap.min(axis=0))]), seg.handover))
+    for g, tt, handover in worst:
+        assert g >= -max(handover, bound), (g, tt, handover, worst)
+    assert min(g for g, _, _ in worst) < 0.05     # the horse does come close (the re-contacts)
 
 
 @pytest.mark.gmsh
@@ -166,6 +185,9 @@ def test_report_lists_the_recontacts(demo, summary):
         assert f"{a:.4g} s" in md
     assert "figures/free_rigid_motion.png" in md and "figures/free_rotation.png" in md
     assert "only the rotation explains" in md
+    ro = summary["variants"]["free"]["rotation"]
+    assert "the slowest rotation line is at" in md
+    assert ro["sidebands_resolved"] == (ro["f_rot_min_hz"] > ro["resolution_hz"])
     assert "linear theory: rigid rotation linearised" not in md
 
 

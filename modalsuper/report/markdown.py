@@ -165,6 +165,17 @@ def tumbling_markdown(s) -> list:
         rows.append(["**all sensors**"] + _shares_cells(sp["total"]))
         L += _table(rows, ["sensor", "peaks"] + list(_KINDS))
         L += [""]
+        if ro.get("f_rot_min_hz") is not None:
+            L += [f"Rotation lines: f_body = {ro['f_body_hz']:.4g} Hz, f_prec = "
+                  f"{ro['f_prec_hz']:.4g} Hz; the slowest rotation line is at "
+                  f"{ro['f_rot_min_hz']:.3g} Hz against a resolution of "
+                  f"{ro['resolution_hz']:.3g} Hz: "
+                  + ("the sidebands are resolved from their modes." if ro["sidebands_resolved"]
+                     else "**the sidebands f_k +- f_rot are not resolved from their mode "
+                          "lines**: such a peak is the mode and its sidebands together, "
+                          "labelled by the strongest predicted line within the resolution "
+                          "(often the sideband, since the rotation turns most of the mode's "
+                          "inertial amplitude into f_k +- f_rot)."), ""]
         only = [(n, sh["rotation_only"]) for n, sh in sp["sensors"].items()
                 if sh["rotation_only"]]
         L += ["Peaks that only the rotation explains (the paper's \"peaks that cannot yet be "

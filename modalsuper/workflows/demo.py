@@ -591,6 +591,13 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     if motion is not None:
         summary["tumbling"], summary["rotation"], summary["spectra_shares"] = \
             _tumbling_summary(motion, model, config, ident, plan["t_end"])
+        # the slowest rotation line against the resolution: below it a sideband f_k +- f_rot
+        # sits on its mode's line and the peak takes the label of the stronger of the two
+        f_rot = [abs(n * rotating.f_body + m * rotating.f_prec) for n, m in rotating.orders]
+        f_min_rot = min((f for f in f_rot if f > 0), default=float("nan"))
+        summary["rotation"].update(f_body_hz=rotating.f_body, f_prec_hz=rotating.f_prec,
+                                   f_rot_min_hz=f_min_rot, resolution_hz=res_hz,
+                                   sidebands_resolved=bool(f_min_rot > res_hz))
         say(f"[{variant}] {motion.note}")
     say(f"[{variant}] fs {fs:g} Hz, T {t[-1]:.4g} s ({n_t} samples); conservation: "
         f"energy drift {bal.energy_drift:.2e}, momentum error {bal.momentum_error:.2e}")
