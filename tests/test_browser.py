@@ -88,13 +88,11 @@ def driver(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def demo_dir(tmp_path_factory, driver):
-    """The output folder of ``modalsuper demo --quick`` (run once, in-process)."""
+    """The output folder of ``modalsuper demo --quick`` (once per session, shared with test_demo)."""
     pytest.importorskip("gmsh", reason="the demo's horse needs the optional gmsh extra")
-    from modalsuper.cli.main import main
+    from tests.test_demo import quick_demo
 
-    out = tmp_path_factory.mktemp("demo-browser")
-    assert main(["demo", "--quick", "--out", str(out), "--quiet"]) == 0
-    return out
+    return quick_demo(tmp_path_factory)[0]
 
 
 def _videos_settled(drv):
