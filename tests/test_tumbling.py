@@ -195,3 +195,11 @@ def test_the_wall_work_of_a_contact_is_reported(box, monkeypatch):
 
 def test_no_work_note_at_the_default_threshold(motion):
     assert not any("in work" in n for n in motion.notes)
+
+
+def test_bad_points_and_quantities(box, motion):
+    model, _ = box
+    with pytest.raises(InputError, match="finite reference positions of shape"):
+        motion.at([[0.0, 0.0]], [0.1])
+    with pytest.raises(InputError, match="quantity must be one of"):
+        motion.at(model.body.points[:1], [0.1], "jerk")

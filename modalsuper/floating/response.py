@@ -71,7 +71,8 @@ from ..tolerances import FLOATING_OMEGA_RTOL, ROTATION_LIMIT, SYMMETRY_RTOL
 from .rotation import TorqueFreeRotation
 from ..errors import InputError, InputTypeError
 
-__all__ = ["FloatingResponse", "floating_response", "rotation_from_vector", "FLOATING_QUANTITIES",
+__all__ = ["FloatingResponse", "floating_response", "rotation_from_vector", "observation_points",
+           "FLOATING_QUANTITIES",
            "FLOATING_FRAMES"]
 
 log = logging.getLogger(__name__)
@@ -127,6 +128,54 @@ def rotation_from_vector(theta):
         a = np.sqrt(a2)
         s, c = np.sin(a) / a, (1.0 - np.cos(a)) / a2
     return np.eye(3) + s * K + c * (K @ K)
+
+
+def observation_points(points, body, quantity=None):
+    """Reference positions, observation rows and quantity of points or sensors.
+
+    Parameters
+    ----------
+    points : array_like, shape (n_p, 3) or (3,), or SensorSet
+        Reference positions X, m (inside `body`), or sensors.
+    body : Body
+        Locates the points (interpolation rows).
+    quantity : str, optional
+        Default: the sensors' one quantity, or "displacement" for points.
+
+    Returns
+    -------
+    X : ndarray, shape (n_p, 3)
+    C : sparse matrix, shape (3 n_p, n_dofs)
+    quantity : str
+        One of `FLOATING_QUANTITIES`.
+
+    Raises
+    ------
+    ValueError
+        Points of the wrong shape or not finite, a SensorSet of mixed quantities
+        without `quantity`, an unknown `quantity`.
+    """
+    if isinstance(points, SensorSet):
+        X, C = np.asarray(points.positions, dtype=np.float64), points.C
+        if quantity is None:
+            kinds = sorted(set(points.quantities))
+            if len(kinds) != 1:
+                raise InputError(f"the SensorSet mixes quantities {kinds}: give quantity=")
+            quantity = kinds[0]
+    else:
+        from ..geometry.locate import interpolation_matrix
+        X = np.asarray(points, dtype=np.float64)
+        if X.ndim == 1:
+            X = X[None]
+        if X.ndim != 2 or X.shape[1] != 3 or not np.all(np.isfinite(X)):
+            raise InputError(f"points must be finite reference positions of shape (n_p, 3) "
+                             f"in m, or a SensorSet; got shape {X.shape}")
+        C = interpolation_matrix(body, X)
+        quantity = "displacement" if quantity is None else quantity
+    if quantity not in FLOATING_QUANTITIES:
+        raise InputError(f"quantity must be one of {list(FLOATING_QUANTITIES)}, "
+                         f"got {quantity!r}")
+    return X, C, quantity
 
 
 def _load_end(load):
@@ -288,26 +337,7 @@ class FloatingResponse:
         modalsuper.geometry.locate.OutsideBodyError
             A point outside the body.
         """
-        if isinstance(points, SensorSet):
-            X, C = np.asarray(points.positions, dtype=np.float64), points.C
-            if quantity is None:
-                kinds = sorted(set(points.quantities))
-                quantity = kinds[0] if len(kinds) == 1 else None
-                if quantity is None:
-                    raise InputError(f"the SensorSet mixes quantities {kinds}: give quantity=")
-        else:
-            from ..geometry.locate import interpolation_matrix
-            X = np.asarray(points, dtype=np.float64)
-            if X.ndim == 1:
-                X = X[None]
-            if X.ndim != 2 or X.shape[1] != 3 or not np.all(np.isfinite(X)):
-                raise InputError(f"points must be finite reference positions of shape (n_p, 3) "
-                                 f"in m, or a SensorSet; got shape {X.shape}")
-            C = interpolation_matrix(self._model.body, X)
-            quantity = "displacement" if quantity is None else quantity
-        if quantity not in FLOATING_QUANTITIES:
-            raise InputError(f"quantity must be one of {list(FLOATING_QUANTITIES)}, "
-                             f"got {quantity!r}")
+        X, C, quantity = observation_points(points, self._model.body, quantity)
         t = self._times(t)
         order = FLOATING_QUANTITIES.index(quantity)
         values = self._kinematics(X, C, t, order)

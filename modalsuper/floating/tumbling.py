@@ -65,7 +65,7 @@ from ..tolerances import CONTACT_WORK_RTOL, HANDOVER_RTOL
 from ..validation import real_number
 from .recontact import WallReturn, wall_return
 from .response import (FLOATING_QUANTITIES, FloatingResponse, floating_response,
-                       rotation_from_vector)
+                       observation_points, rotation_from_vector)
 
 __all__ = ["TumblingSegment", "TumblingMotion", "tumbling_motion"]
 
@@ -179,24 +179,7 @@ class TumblingMotion:
         -------
         ndarray, shape (n_p, 3, n_t), or Signals (for a SensorSet)
         """
-        if isinstance(points, SensorSet):
-            X, C = np.asarray(points.positions, dtype=np.float64), points.C
-            if quantity is None:
-                kinds = sorted(set(points.quantities))
-                if len(kinds) != 1:
-                    raise InputError(f"the SensorSet mixes quantities {kinds}: give quantity=")
-                quantity = kinds[0]
-        else:
-            from ..geometry.locate import interpolation_matrix
-            X = np.atleast_2d(np.asarray(points, dtype=np.float64))
-            if X.ndim != 2 or X.shape[1] != 3 or not np.all(np.isfinite(X)):
-                raise InputError(f"points must be finite reference positions of shape (n_p, 3) "
-                                 f"in m, or a SensorSet; got shape {X.shape}")
-            C = interpolation_matrix(self._model.body, X)
-            quantity = "displacement" if quantity is None else quantity
-        if quantity not in FLOATING_QUANTITIES:
-            raise InputError(f"quantity must be one of {list(FLOATING_QUANTITIES)}, "
-                             f"got {quantity!r}")
+        X, C, quantity = observation_points(points, self._model.body, quantity)
         t = self._times(t)
         order = FLOATING_QUANTITIES.index(quantity)
         n_p = X.shape[0]
