@@ -184,6 +184,14 @@ def test_variant(summary, variant, n_rigid):
         assert s["timings_s"][key] >= 0
 
 
+def test_total_time_counts_each_stage_once(summary):
+    t = summary["timings_s"]
+    stages = sum(val for v in summary["variants"].values()
+                 for k, val in v["timings_s"].items() if k != "total")
+    # the variants' stages (their VTU export included) and the writing outside that export
+    assert t["total"] == pytest.approx(stages + t["write"] - t["write_vtu"], rel=1e-9, abs=1e-9)
+
+
 def test_results_h5(demo_out, summary):
     h5py = pytest.importorskip("h5py")
     with h5py.File(demo_out / "results.h5", "r") as f:

@@ -14,6 +14,8 @@ import html
 import re
 from pathlib import Path
 
+from .output import atomic_write_text
+
 __all__ = ["demo_markdown", "tumbling_markdown", "markdown_to_html", "write_report",
            "SAMPLING_RULE"]
 
@@ -431,7 +433,7 @@ def write_report(summary, tables, out_dir) -> tuple:
     out = Path(out_dir)
     md = demo_markdown(summary, tables)
     p_md, p_html = out / "report.md", out / "report.html"
-    p_md.write_text(md)
-    p_html.write_text(markdown_to_html(md, "modalsuper demo: the horse hits a wall"))
+    atomic_write_text(p_md, md)  # renamed into place when complete
+    atomic_write_text(p_html, markdown_to_html(md, "modalsuper demo: the horse hits a wall"))
     return p_md, p_html
 

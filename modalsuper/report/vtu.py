@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
+from ..cache import atomic_path
 from ..errors import InputError
 
 __all__ = ["write_modes_vtu"]
@@ -52,6 +54,6 @@ def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
             data[f"rigid_{label}"] = basis.phi0[:, k].reshape(n, 3)
     ctype = "tetra" if body.order == 1 else "tetra10"
     mesh = meshio.Mesh(np.asarray(body.points), [(ctype, np.asarray(body.cells))], point_data=data)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    meshio.write(path, mesh)
+    with atomic_path(path) as tmp:  # renamed into place when complete
+        meshio.write(tmp, mesh, file_format="vtu")
     return path

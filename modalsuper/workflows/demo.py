@@ -203,6 +203,7 @@ from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
 from ..loads import WallImpact
 from ..modal.cache import get_basis
 from ..report.markdown import write_report
+from ..report.output import atomic_write_text
 from ..report.vtu import write_modes_vtu
 from ..response.modal import modal_response, observe
 from ..response.truncation import truncation_report
@@ -226,6 +227,10 @@ N_RESOLVE = 20
 T_MIN = 20.0
 #: The two variants, in report order.
 VARIANTS = ("constrained", "free")
+
+#: The files that mark a complete demo output: removed when a new demo starts writing, and
+#: written last (atomically, summary.json the very last), so an interrupted demo is recognisable.
+COMPLETE_MARKERS = ("summary.json", "report.md", "report.html")
 
 
 @dataclass(frozen=True)
@@ -928,6 +933,9 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     say = progress or (lambda m: None)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    # an earlier demo's summary and report mark a complete output: gone until this one is complete
+    for name in COMPLETE_MARKERS:
+        (out / name).unlink(missing_ok=True)
     t0 = time.perf_counter()
     for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):
         ts = time.perf_counter()
@@ -967,11 +975,13 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     summary["timings_s"]["write"] = time.perf_counter() - t0
     summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_figures=t3 - t2,
                                 write_motion=t4 - t3)
+    # the variants' totals include their VTU export (write_vtu): count it once
     summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
-                                         for v in VARIANTS) + summary["timings_s"]["write"])
+                                         for v in VARIANTS) + summary["timings_s"]["write"]
+                                     - summary["timings_s"]["write_vtu"])
     summary = jsonable(summary)
     write_report(summary, tables, out)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))  # last: complete
     say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "
         f"report.html{', figures/' if fig_files else ''}, <variant>_motion.pvd"
         f"{', <variant>_motion.mp4' if figures else ''}")

@@ -1,0 +1,58 @@
+"""Outputs outside `modalsuper run` that cannot lie either (issue 16): the mode-shape VTU is
+renamed into place when complete, and an interrupted demo leaves no summary or report."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import modalsuper.workflows.demo as demo
+from modalsuper.fem.model import FEModel, Material
+from modalsuper.geometry.structured import box_mesh
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.report.vtu import write_modes_vtu
+
+
+@pytest.fixture(scope="module")
+def bar():
+    body = box_mesh(1.0, 0.1, 0.1, n=(2, 1, 1), order=2)
+    model = FEModel.from_body(body, Material(E=1e6, nu=0.3, rho=1000.0))
+    return body, ModalBasis.compute(model, n_modes=3)
+
+
+def test_modes_vtu_killed_mid_write_leaves_the_old_file(bar, tmp_path, monkeypatch):
+    import meshio
+    body, basis = bar
+    path = write_modes_vtu(body, basis, tmp_path / "modes.vtu")
+    before = path.read_bytes()
+    real = meshio.write
+
+    def dies(target, mesh, **kw):
+        real(target, mesh, **kw)
+        with open(target, "r+b") as f:   # half a file, then the process "dies"
+            f.truncate(100)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(meshio, "write", dies)
+    with pytest.raises(KeyboardInterrupt):
+        write_modes_vtu(body, basis, path)
+    assert path.read_bytes() == before                       # the complete old file
+    assert [p.name for p in tmp_path.iterdir()] == ["modes.vtu"]  # no temporary left
+    monkeypatch.setattr(meshio, "write", real)
+    m = meshio.read(path)
+    assert np.allclose(m.point_data[next(iter(m.point_data))], basis.phi[:, 0].reshape(-1, 3))
+
+
+def test_an_interrupted_demo_leaves_no_summary_or_report(tmp_path, monkeypatch):
+    for name in demo.COMPLETE_MARKERS:
+        (tmp_path / name).write_text("an earlier, complete demo")
+    (tmp_path / "notes.txt").write_text("the user's")
+
+    def dies(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(demo, "write_modes_vtu", dies)
+    run = SimpleNamespace(body=None, basis=None, summary={"timings_s": {"total": 0.0}})
+    with pytest.raises(KeyboardInterrupt):
+        demo.write_demo({"constrained": run, "free": run}, tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
