@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from modalsuper.report import plot  # noqa: E402
+from modalsuper.report import _figures, plot  # noqa: E402
 from modalsuper.sensors import Signals  # noqa: E402
 
 
@@ -75,7 +75,7 @@ def test_envelope_bands_are_split_and_cover_the_record():
     for band, low, high in zip(bands, lo, hi):
         paths = band.get_paths()
         # more than one path: Agg's single-path (marker) route is the slow one
-        assert len(paths) >= 3 and len(paths) == int(np.ceil((tb.size - 1) / plot._BAND_CHUNK))
+        assert len(paths) >= 3 and len(paths) == int(np.ceil((tb.size - 1) / _figures._BAND_CHUNK))
         xy = np.concatenate([p.vertices for p in paths])
         assert xy[:, 0].min() == tb[0] and xy[:, 0].max() == tb[-1]
         assert xy[:, 1].min() == low.min() and xy[:, 1].max() == high.max()
