@@ -457,8 +457,6 @@ def animate_scene(scene, out_dir, *, name=None, n_frames=40, fps=10.0, scale=Non
         As `write_motion`, plus ``mode`` (number and Hz of the lowest excited
         mode) and ``timings_s`` with ``body``, ``modes`` and ``load``.
     """
-    from ..fem.constraints import RigidInsert
-    from ..fem.model import FEModel, Material
     from ..modal.cache import get_basis
     from ..loads import ForceHistories
     from . import run as run_stages
@@ -467,12 +465,9 @@ def animate_scene(scene, out_dir, *, name=None, n_frames=40, fps=10.0, scale=Non
     tm = {}
     t0 = time.perf_counter()
     run_stages.check_run(scene)
-    body = run_stages._build_body(scene.body)
+    body = run_stages.build_body(scene.body)
     run_stages.check_body(scene, body)
-    cons = None
-    if scene.body["insert"] is not None:
-        cons = RigidInsert("insert", free=scene.body["insert"]["free"])
-    model = FEModel.from_body(body, Material(**scene.material), constraint=cons)
+    model = run_stages.build_model(scene, body)
     tm["body"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     basis = get_basis(model, n_modes=scene.modes.get("n_modes"), f_max=scene.modes.get("f_max"),
@@ -480,7 +475,7 @@ def animate_scene(scene, out_dir, *, name=None, n_frames=40, fps=10.0, scale=Non
     tm["modes"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     t_rec = float(np.max(scene.time["times"])) if "times" in scene.time else scene.time["t_end"]
-    load, v0, contact = run_stages._build_load(scene.load, model, basis, t_rec)
+    load, v0, contact = run_stages.build_load(scene.load, model, basis, t_rec)
     tm["load"] = time.perf_counter() - t0
     wall, approach = None, 0.0
     if contact is not None:

@@ -62,7 +62,8 @@ from ..floating.tumbling import tumbling_motion
 from .motion import linear_rigid_record, load_end, load_then_floating, rigid_record
 from .scene import SceneError
 
-__all__ = ["run_scene", "RunResult", "write_results", "check_run", "check_body", "output_names"]
+__all__ = ["run_scene", "RunResult", "write_results", "check_run", "check_body", "output_names",
+           "build_body", "build_model", "build_load"]
 
 log = logging.getLogger(__name__)
 
@@ -115,8 +116,8 @@ class RunResult:
     rigid: object = None
 
 
-def _build_body(spec):
-    """The scene's body; ``[body.insert]`` becomes the region ``insert``.
+def build_body(spec):
+    """The scene's body (``scene.body``); ``[body.insert]`` becomes the region ``insert``.
 
     The animal shapes mesh the insert as a region of their own (``insert=``);
     for a mesh file and the shapes without that parameter (bar, sphere) the
@@ -140,6 +141,14 @@ def _build_body(spec):
             raise SceneError(f"[body.insert] box {ins['box']} holds no cell of the body")
         body = body.with_regions(insert=idx)
     return body
+
+
+def build_model(scene, body):
+    """The scene's FE model on `body`: its material, and the rigid insert if it has one."""
+    cons = None
+    if scene.body["insert"] is not None:
+        cons = RigidInsert("insert", free=scene.body["insert"]["free"])
+    return FEModel.from_body(body, Material(**scene.material), constraint=cons)
 
 
 def output_names(scene) -> list:
@@ -291,8 +300,9 @@ def resolve_frame(scene, basis, model) -> str:
     return frame
 
 
-def _build_load(spec, model, basis, t_end):
-    """(load, v0, contact): the load, the initial velocity and the ContactResult (or None)."""
+def build_load(spec, model, basis, t_end):
+    """(load, v0, contact) of ``scene.load``: the load, the initial velocity and the
+    ContactResult (or None); the contact is searched for re-contacts up to `t_end` (s)."""
 
     if spec["kind"] == "wall":
         contact = solve_contact(basis, _wall(spec), model, t_end=t_end)
@@ -344,17 +354,14 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     t0 = time.perf_counter()
     say(f"building the body ({scene.body.get('shape') or scene.body.get('mesh')}; meshing "
         "takes seconds unless cached)")
-    body = _build_body(scene.body)
+    body = build_body(scene.body)
     timings["body"] = time.perf_counter() - t0
     say(f"body: {body!r}")
     t0 = time.perf_counter()
     sset_all = check_body(scene, body)      # sensors located, names and sizes checked
     timings["check"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cons = None
-    if scene.body["insert"] is not None:
-        cons = RigidInsert("insert", free=scene.body["insert"]["free"])
-    model = FEModel.from_body(body, Material(**scene.material), constraint=cons)
+    model = build_model(scene, body)
     timings["assemble"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     basis = get_basis(model, n_modes=scene.modes.get("n_modes"), f_max=scene.modes.get("f_max"),
@@ -373,7 +380,7 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
         contact = motion.segments[0].contact
         load, v0 = contact.load, contact.v0
     else:
-        load, v0, contact = _build_load(scene.load, model, basis, t_rec)
+        load, v0, contact = build_load(scene.load, model, basis, t_rec)
     timings["load"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     sensors = list(sset_all.sensors)
