@@ -47,7 +47,7 @@ TARGETS = {("cold", "wall"): 60.0, ("second", "wall"): 15.0, ("quick", "wall"): 
 #: Stage columns, in pipeline order (each variant's, summed), then the writes.
 STAGES = ("body", "assemble", "modes", "contact", "response", "spectra", "conservation",
           "export")
-WRITES = ("write_vtu", "write_h5", "write_figures", "write")
+WRITES = ("write_vtu", "write_h5", "write_motion", "write_figures", "write_figures_wait", "write")
 
 
 def run_demo(kind, quick, env, out_root):
@@ -80,6 +80,7 @@ def figure_rows(runs, cache_dir):
     """The figure stage alone: the demo's figures with and without figure reuse."""
     os.environ["MODALSUPER_CACHE_DIR"] = str(cache_dir)
     from modalsuper.report import plot
+    from modalsuper.report.figure_pool import start_figures
     from modalsuper.workflows import demo
 
     res = demo.run_demo(demo.QUICK)
@@ -95,6 +96,12 @@ def figure_rows(runs, cache_dir):
                 rows.append(dict(kind=f"figures reuse={reuse}", n=len(written),
                                  wall=time.perf_counter() - w0, cpu=time.process_time() - c0,
                                  load1=load))
+            # the demo's way: forked workers (`figure_pool`), each reusing its figures
+            load = os.getloadavg()[0]
+            w0 = time.perf_counter()
+            written, _ = start_figures(tasks, tmp, workers=2).wait()
+            rows.append(dict(kind="figures 2 workers", n=len(written),
+                             wall=time.perf_counter() - w0, load1=load))
     return rows
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cache import atomic_path
 from ..errors import InputError, InputTypeError
 from ..sensors import COMPONENTS
 
@@ -142,6 +143,10 @@ def _components(ax, x, y3, linewidth=1.0):
 def save_figure(fig, path, *, dpi=100) -> Path:
     """Write a figure as PNG or SVG, by the suffix of `path`.
 
+    The file is written under a temporary name beside `path` and renamed into
+    place: an interrupted write leaves the earlier file (or none), never half a
+    figure.
+
     Parameters
     ----------
     fig : matplotlib.figure.Figure
@@ -177,9 +182,9 @@ def save_figure(fig, path, *, dpi=100) -> Path:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
         FigureCanvasAgg(fig)
-    path.parent.mkdir(parents=True, exist_ok=True)
     extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
-    fig.savefig(path, dpi=dpi, format=fmt, **extra)
+    with atomic_path(path) as tmp:   # an interrupted write leaves no half-written figure
+        fig.savefig(tmp, dpi=dpi, format=fmt, **extra)
     return path
 
 

@@ -848,27 +848,31 @@ def _figure_tasks(runs, plot):
     return tasks
 
 
-def _figures(runs, fig_dir):
-    """Figures through `modalsuper.report.plot` when it imports and works; (files, note).
+def _start_figures(runs, fig_dir, workers=None):
+    """Start the figures (`modalsuper.report.figure_pool`): (FigureJob or None, note).
 
-    Drawn one after the other: a pool of two forked processes was slower on
-    this 2-core machine under load (16.8 s against 11.5 s for the 30 figures).
+    They are drawn by forked worker processes while the caller writes the
+    motion, the VTU and the HDF5 file (`benchmarks/bench_demo.py` measures the
+    stages), reusing one figure per kind in each worker (`save_figures`).
     """
     try:
         from ..report import plot
-    except Exception as exc:  # noqa: BLE001 - optional, written concurrently
-        return [], f"modalsuper.report.plot is not available ({type(exc).__name__}: {exc})"
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    files, errors = [], []
-    for name, build, args, kwargs in _figure_tasks(runs, plot):
-        try:
-            plot.save_figure(build(*args, **kwargs), fig_dir / name)
-            files.append(name)
-        except Exception as exc:  # noqa: BLE001 - reported in the summary, not fatal
-            errors.append(f"{name}: {type(exc).__name__}: {exc}")
-    note = None if not errors else ("modalsuper.report.plot failed on " + "; ".join(errors)
-                                    + "; figures incomplete")
-    return files, note
+        from ..report.figure_pool import start_figures
+        return start_figures(_figure_tasks(runs, plot), fig_dir, workers=workers), None
+    except Exception as exc:  # noqa: BLE001 - optional: the run goes on without figures
+        return None, f"modalsuper.report.plot is not available ({type(exc).__name__}: {exc})"
+
+
+def _collect_figures(job, note):
+    """(files, note) of a started figure job."""
+    if job is None:
+        return [], note
+    files, errors = job.wait()
+    parts = list(job.notes)
+    if errors:
+        parts.append("modalsuper.report.plot failed on " + "; ".join(errors)
+                     + "; figures incomplete")
+    return files, ("; ".join(parts) or None)
 
 
 def _motion(r, variant, out, config, pictures):
@@ -937,6 +941,8 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     for name in COMPLETE_MARKERS:
         (out / name).unlink(missing_ok=True)
     t0 = time.perf_counter()
+    # the figures are drawn by worker processes while this process writes the rest
+    job, fig_note = _start_figures(runs, out / "figures") if figures else (None, "disabled")
     for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):
         ts = time.perf_counter()
         write_modes_vtu(runs[v].body, runs[v].basis, out / fname)
@@ -946,8 +952,6 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     t1 = time.perf_counter()
     _write_h5(runs, out / "results.h5")
     t2 = time.perf_counter()
-    fig_files, fig_note = _figures(runs, out / "figures") if figures else ([], "disabled")
-    t3 = time.perf_counter()
     motion = {}
     for v in VARIANTS:
         try:
@@ -956,6 +960,8 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
             log.warning("[%s] motion pictures not written (%s)", v, exc)
             motion[v] = dict(_motion(runs[v], v, out, config, pictures=False),
                              note=f"no strip or video: {exc}")
+    t3 = time.perf_counter()
+    fig_files, fig_note = _collect_figures(job, fig_note)
     t4 = time.perf_counter()
     c = runs["constrained"]
     summary = dict(
@@ -973,8 +979,12 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     )
     tables = {v: runs[v].table for v in VARIANTS}
     summary["timings_s"]["write"] = time.perf_counter() - t0
-    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_figures=t3 - t2,
-                                write_motion=t4 - t3)
+    # the figures are drawn meanwhile: write_figures is their own wall time (the slowest
+    # worker), write_figures_wait what was left of it after the motion
+    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_motion=t3 - t2,
+                                write_figures=(job.seconds if job is not None else 0.0),
+                                write_figures_wait=t4 - t3,
+                                figure_workers=job.workers if job is not None else 0)
     # the variants' totals include their VTU export (write_vtu): count it once
     summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
                                          for v in VARIANTS) + summary["timings_s"]["write"]

@@ -1,0 +1,178 @@
+"""Figures written by forked worker processes while the caller goes on (`start_figures`).
+
+A demo writes some thirty figures, and matplotlib draws each one in a single
+thread. `start_figures` splits the figure tasks of `save_figures` over a few
+forked worker processes and returns at once; the caller writes its other
+files (the motion, the VTU, the HDF5 results) meanwhile, then collects the
+result with `FigureJob.wait`. On a 2-core machine this overlaps the figures
+with the rest of the writing instead of adding them to it.
+
+The workers are forked (the task arguments are inherited, never pickled); on a
+platform without ``fork``, or with ``workers=0``, the figures are drawn by the
+caller itself in `wait`. A worker that dies (killed, out of memory) loses no
+figure: `wait` draws its share in the caller and says so in `FigureJob.notes`.
+
+>>> import tempfile
+>>> from modalsuper.report.plot import plot_frequency_table
+>>> tasks = [(f"f{n}.png", plot_frequency_table, ([1.0, 2.0, 3.0],), dict(n=n))
+...          for n in (2, 3)]
+>>> job = start_figures(tasks, tempfile.mkdtemp(), workers=2)
+>>> job.wait()
+(['f2.png', 'f3.png'], [])
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from pathlib import Path
+
+from ..errors import InputError
+from ._figures import save_figures
+
+__all__ = ["FigureJob", "start_figures", "default_workers"]
+
+
+def default_workers() -> int:
+    """Worker processes for figures: the usable cores, at most 2 (0 without ``fork``)."""
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return 0
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(2, n))
+
+
+def _timed(tasks, directory, dpi):
+    """``(written, errors, seconds)`` of `save_figures` on `tasks`."""
+    t0 = time.perf_counter()
+    written, errors = save_figures(tasks, directory, on_error="collect", dpi=dpi)
+    return written, errors, time.perf_counter() - t0
+
+
+def _worker(tasks, directory, dpi, conn):
+    """Child: draw `tasks`, send ``(written, errors, seconds)`` back."""
+    try:
+        conn.send(_timed(tasks, directory, dpi))
+    finally:
+        conn.close()
+
+
+class FigureJob:
+    """Figures being written (`start_figures`); `wait` collects them.
+
+    Attributes
+    ----------
+    workers : int
+        Worker processes started (0: drawn by the caller in `wait`).
+    notes : list of str
+        After `wait`: what went wrong with a worker (its share was drawn by
+        the caller instead); empty when all went well.
+    seconds : float or None
+        After `wait`: the longest time one process spent drawing its share
+        (the figures' wall time when the workers ran side by side), s.
+    """
+
+    def __init__(self, tasks, directory, dpi, workers):
+        self._tasks = list(tasks)
+        self._directory = Path(directory)
+        self._dpi = dpi
+        self._shares, self._procs, self._result = [], [], None
+        self.notes = []
+        self.seconds = None
+        self.workers = 0
+        if workers > 0 and len(self._tasks) > 1:
+            ctx = multiprocessing.get_context("fork")
+            n = min(workers, len(self._tasks))
+            for k in range(n):
+                share = list(range(k, len(self._tasks), n))   # alternate: each gets every kind
+                recv, send = ctx.Pipe(duplex=False)
+                p = ctx.Process(target=_worker, daemon=True, name=f"modalsuper-figures-{k}",
+                                args=([self._tasks[i] for i in share], self._directory, dpi,
+                                      send))
+                p.start()
+                send.close()
+                self._shares.append(share)
+                self._procs.append((p, recv))
+            self.workers = n
+
+    def wait(self):
+        """Wait for the workers; ``(written, errors)`` as `save_figures` returns them.
+
+        Returns
+        -------
+        written : list of str
+            File names written, in task order.
+        errors : list of str
+            ``"name: ExceptionType: message"`` per figure that failed.
+        """
+        if self._result is not None:
+            return self._result
+        if not self._procs:
+            written, errors, self.seconds = _timed(self._tasks, self._directory, self._dpi)
+            self._result = (written, errors)
+            return self._result
+        done, errors, seconds = set(), [], []
+        for share, (p, recv) in zip(self._shares, self._procs):
+            got = None
+            try:
+                got = recv.recv()
+            except (EOFError, OSError):
+                pass
+            recv.close()
+            p.join()
+            if got is None or p.exitcode != 0:
+                self.notes.append(f"figure worker {p.name} ended with exit code {p.exitcode}: "
+                                  f"its {len(share)} figures were drawn by the main process")
+                got = _timed([self._tasks[i] for i in share], self._directory, self._dpi)
+            written, errs, secs = got
+            done.update(written)
+            errors.extend(errs)
+            seconds.append(secs)
+        self.seconds = max(seconds)
+        written = [t[0] for t in self._tasks if t[0] in done]
+        order = {t[0]: i for i, t in enumerate(self._tasks)}
+        errors.sort(key=lambda e: order.get(e.split(":", 1)[0], len(order)))
+        self._result = (written, errors)
+        return self._result
+
+
+def start_figures(tasks, directory, *, workers=None, dpi=100) -> FigureJob:
+    """Start writing figures in forked worker processes; collect them with ``.wait()``.
+
+    Parameters
+    ----------
+    tasks : iterable of (str, callable, tuple, dict)
+        As `save_figures`: file name, builder, positional and keyword arguments.
+    directory : str or os.PathLike
+        Where the files go (created here, before the workers start).
+    workers : int, optional
+        Worker processes; default `default_workers` (the usable cores, at most
+        2). 0 draws the figures in the caller, in `FigureJob.wait`.
+    dpi : int, optional
+        As `save_figure`.
+
+    Returns
+    -------
+    FigureJob
+
+    Raises
+    ------
+    ValueError
+        `workers` not a non-negative integer.
+    """
+    if workers is None:
+        workers = default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise InputError(f"workers must be an integer >= 0, got {workers!r}")
+    if workers and "fork" not in multiprocessing.get_all_start_methods():
+        workers = 0
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    if workers:
+        # imported once here, so that the forked workers inherit it instead of each importing it
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+    return FigureJob(tasks, directory, dpi, workers)

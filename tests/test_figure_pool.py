@@ -1,0 +1,109 @@
+"""Figures drawn by forked workers (`modalsuper.report.figure_pool`) and written atomically.
+
+Oracle: the same tasks drawn by the caller alone (`workers=0`), pixel for pixel.
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from matplotlib.image import imread  # noqa: E402
+
+from modalsuper.report.figure_pool import FigureJob, default_workers, start_figures  # noqa: E402
+from modalsuper.report.plot import (plot_frequency_table, plot_signal_overview,  # noqa: E402
+                                    save_figure)
+from modalsuper.sensors import Signals  # noqa: E402
+
+PARENT = os.getpid()
+
+
+def _tasks():
+    t = np.linspace(0.0, 40.0, 4001)
+    tasks = []
+    for k in range(3):
+        v = np.stack([np.vstack([np.sin((k + 1) * t), np.cos(2 * t), 0.1 * t]) * (k + 1)] * 2)
+        s = Signals(t, v, ("nose", "tail"), np.zeros((2, 3)), "velocity")
+        tasks.append((f"signal_{k}.png", plot_signal_overview, (s, ("nose", "tail")[k % 2]),
+                      dict(t_detail=4.0 + k, shade=[(0.0, 0.5)])))
+        tasks.append((f"table_{k}.png", plot_frequency_table, ([1.0, 2.0, 3.0 + k],),
+                      dict(n=3)))
+    return tasks
+
+
+def _dies_in_a_worker(*args, **kwargs):
+    if os.getpid() != PARENT:
+        os._exit(3)
+    return plot_frequency_table(*args, **kwargs)
+
+
+def _fails(*args, **kwargs):
+    raise RuntimeError("a builder that fails")
+
+
+def test_workers_draw_the_same_pictures_as_the_caller(tmp_path):
+    serial = start_figures(_tasks(), tmp_path / "serial", workers=0)
+    assert serial.workers == 0
+    pool = start_figures(_tasks(), tmp_path / "pool", workers=2)
+    assert pool.workers == 2
+    names = [t[0] for t in _tasks()]
+    assert serial.wait() == (names, [])
+    assert pool.wait() == (names, [])
+    assert pool.notes == [] and pool.seconds > 0
+    for name in names:
+        a, b = imread(tmp_path / "serial" / name), imread(tmp_path / "pool" / name)
+        assert a.shape == b.shape and np.array_equal(a, b), name
+    assert not [p for p in (tmp_path / "pool").iterdir() if p.suffix == ".tmp"]
+
+
+def test_a_worker_that_dies_loses_no_figure(tmp_path):
+    tasks = _tasks()
+    tasks[1] = ("dies.png", _dies_in_a_worker, ([1.0, 2.0],), dict(n=2))
+    job = start_figures(tasks, tmp_path, workers=2)
+    written, errors = job.wait()
+    assert written == [t[0] for t in tasks] and errors == []
+    assert len(job.notes) == 1 and "exit code 3" in job.notes[0]
+    assert all((tmp_path / t[0]).stat().st_size > 0 for t in tasks)
+    assert job.wait() == (written, errors)          # collected once, returned again
+
+
+def test_a_failing_figure_is_reported_in_task_order_and_the_others_written(tmp_path):
+    tasks = _tasks()
+    tasks.insert(0, ("bad_a.png", _fails, (), {}))
+    tasks.append(("bad_b.png", _fails, (), {}))
+    written, errors = start_figures(tasks, tmp_path, workers=2).wait()
+    assert written == [t[0] for t in tasks[1:-1]]
+    assert [e.split(":")[0] for e in errors] == ["bad_a.png", "bad_b.png"]
+    assert all("RuntimeError: a builder that fails" in e for e in errors)
+
+
+@pytest.mark.parametrize("workers", [-1, 1.5, True, "2"])
+def test_bad_workers(tmp_path, workers):
+    with pytest.raises(ValueError, match=r"workers must be an integer >= 0, got"):
+        start_figures(_tasks(), tmp_path, workers=workers)
+
+
+def test_default_workers_is_at_most_two_and_at_least_one():
+    n = default_workers()
+    assert isinstance(n, int) and 1 <= n <= 2
+    assert isinstance(start_figures([], "/tmp", workers=0), FigureJob)
+
+
+def test_an_interrupted_figure_write_keeps_the_earlier_file(tmp_path, monkeypatch):
+    fig = plot_frequency_table([1.0, 2.0, 3.0], n=3)
+    path = save_figure(fig, tmp_path / "f.png")
+    before = path.read_bytes()
+
+    def broken(target, **kwargs):
+        with open(target, "wb") as fh:
+            fh.write(b"\x89PNG half")
+        raise KeyboardInterrupt
+
+    fig2 = plot_frequency_table([5.0, 6.0, 7.0], n=3)
+    monkeypatch.setattr(fig2, "savefig", broken)
+    with pytest.raises(KeyboardInterrupt):
+        save_figure(fig2, path)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]
