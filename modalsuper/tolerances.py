@@ -92,6 +92,11 @@ BLOCK_LANCZOS_SIZE = 8
 #: Its convergence test: every wanted Ritz pair has ||OP y - theta y||_M / theta below this.
 BLOCK_LANCZOS_RTOL = 1e-12
 
+#: SLEPc's relative residual tolerance for ``solver="slepc"`` (`modalsuper.modal.slepc`;
+#: SLEPc's own default is 1e-8), the block Lanczos one; and its restart limit.
+SLEPC_RTOL = 1e-12
+SLEPC_MAX_IT = 500
+
 # Block Lanczos internals (modalsuper.modal.lanczos).
 
 #: The Ritz pairs are checked after every block once the basis is large

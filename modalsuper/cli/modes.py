@@ -42,6 +42,9 @@ def add_parser(sub):
                    help="merge coincident nodes of a mesh file (an unmerged export) instead of "
                         "refusing the mesh; the count is reported")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
+    p.add_argument("--solver", choices=("serial", "slepc"), default="serial",
+                   help="eigen-solver: this process (default), or SLEPc/PETSc with MUMPS, "
+                        "in parallel under mpiexec -n N (free bodies; README, 'Distributed')")
     add_progress_options(p)
     p.set_defaults(func=run)
     return p
@@ -144,6 +147,13 @@ def run(args) -> int:
         check_output_file("--vtu", args.vtu, ".vtu")
     if args.json is not None and args.vtu is not None and args.json.resolve() == args.vtu.resolve():
         raise InputError(f"--json and --vtu name the same file {str(args.json)!r}")
+    if args.solver == "slepc":
+        from ..modal.slepc import import_slepc
+
+        if args.insert_box is not None or args.insert_free is not None:
+            raise InputError("--solver slepc supports free bodies only (no --insert-box or "
+                             "--insert-free)")
+        import_slepc()                                 # missing packages: one line, exit 2
     timings = {}
     t0 = time.perf_counter()
     material = Material(args.E, args.nu, args.rho)
@@ -156,16 +166,31 @@ def run(args) -> int:
         if "insert" not in body.regions:
             raise InputError("--insert-free needs an insert (--insert-box)")
         constraint = RigidInsert("insert", free=tuple(args.insert_free or ("x",)))
-    t0 = time.perf_counter()
-    model = FEModel.from_body(body, material, constraint=constraint)
-    timings["assemble"] = time.perf_counter() - t0
     n_modes = args.n_modes if args.f_max is None else None
     if n_modes is None and args.f_max is None:
         n_modes = 100
-    t0 = time.perf_counter()
-    basis = get_basis(model, n_modes=n_modes, f_max=args.f_max, cache=not args.no_cache,
-                      progress=say)
-    timings["modes"] = time.perf_counter() - t0
+    if args.solver == "slepc":
+        from ..modal.slepc import ModelSpec
+
+        # every rank: the mesh, its share of the matrices, the collective solve
+        t0 = time.perf_counter()
+        basis = get_basis(ModelSpec.from_body(body, material), n_modes=n_modes,
+                          f_max=args.f_max, cache=not args.no_cache, progress=say,
+                          solver="slepc")
+        timings["modes"] = time.perf_counter() - t0
+        if basis is None:                              # MPI ranks other than 0: done
+            return 0
+        t0 = time.perf_counter()                       # rank 0: the model for the table
+        model = FEModel.from_body(body, material)
+        timings["assemble"] = time.perf_counter() - t0
+    else:
+        t0 = time.perf_counter()
+        model = FEModel.from_body(body, material, constraint=constraint)
+        timings["assemble"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        basis = get_basis(model, n_modes=n_modes, f_max=args.f_max, cache=not args.no_cache,
+                          progress=say)
+        timings["modes"] = time.perf_counter() - t0
     table = basis.table(model)
     if not args.quiet:
         print(format_table(table, basis.n_rigid, basis.rigid_labels))

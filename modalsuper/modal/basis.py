@@ -24,7 +24,10 @@ from .lanczos import block_lanczos
 from ..linalg import factorize_spd
 
 __all__ = ["ModalBasis", "ModalError", "rigid_basis", "effective_mass", "mode_positions",
-           "m_orthonormalize"]
+           "m_orthonormalize", "SOLVERS"]
+
+#: Eigen-solvers of `ModalBasis.compute` (``solver=``): this process, or SLEPc under MPI.
+SOLVERS = ("serial", "slepc")
 
 log = logging.getLogger(__name__)
 
@@ -226,7 +229,7 @@ class ModalBasis:
     # -- construction ---------------------------------------------------------
     @classmethod
     def compute(cls, model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
-                progress=None, method="auto"):
+                progress=None, method="auto", solver="serial"):
         """Solve the free-free eigenproblem of `model`.
 
         Parameters
@@ -250,13 +253,31 @@ class ModalBasis:
             per block; ARPACK takes over if it does not converge). ``"auto"``:
             block from `tolerances.BLOCK_LANCZOS_MIN_DOFS` unknowns on, for at
             most `tolerances.BLOCK_LANCZOS_MAX_FRACTION` of them as modes.
+        solver : {"serial", "slepc"}, optional
+            ``"serial"``: this process (`method` chooses the Lanczos).
+            ``"slepc"``: SLEPc's Krylov-Schur under MPI
+            (`modalsuper.modal.slepc.compute_basis`, collective over the ranks
+            of ``mpiexec``; free bodies only; `method` is not used). `model`
+            may then be a `modalsuper.modal.slepc.ModelSpec` (no matrices).
 
         Returns
         -------
-        ModalBasis
+        ModalBasis or None
+            None only with ``solver="slepc"`` on MPI ranks other than 0.
         """
         if (n_modes is None) == (f_max is None):
             raise InputError("give exactly one of n_modes and f_max")
+        if solver not in SOLVERS:
+            raise InputError(f"solver must be one of {SOLVERS}, got {solver!r}")
+        if solver == "slepc":
+            from .slepc import compute_basis
+
+            if model.constraint is not None:
+                raise InputError('solver="slepc" supports free bodies only: the model has a '
+                                 f"rigid insert ({model.constraint!r}); use solver=\"serial\"")
+            return compute_basis(model.body, model.materials, model.material_index,
+                                 assembler=model.assembler, n_modes=n_modes, f_max=f_max,
+                                 tol_eig=tol_eig, shift_hz=shift_hz, progress=progress)
         if method not in ("auto", "arpack", "block"):
             raise InputError(f'method must be "auto", "arpack" or "block", got {method!r}')
         n_free = model.n_q

@@ -11,8 +11,8 @@ File layout (``<cache>/bases/<key>.h5``)::
 The key hashes everything that determines the basis: points, cells,
 materials per region (and the material of every cell), the constraint (its
 region's cells, free motions and reference point), the assembler,
-``n_modes`` or ``f_max``, the solver tolerance and shift, and
-`FORMAT_VERSION`. The checksum (attribute ``checksum``) hashes every dataset
+``n_modes`` or ``f_max``, the solver tolerance and shift, the solver's name
+when it is not the serial one (``"slepc"``), and `FORMAT_VERSION`. The checksum (attribute ``checksum``) hashes every dataset
 of the file (name, dtype, shape, bytes, its attributes) and every other file
 attribute (format version, key, rigid labels, info, and any attribute added
 later), so a file that was truncated, corrupted, edited, extended or written
@@ -50,15 +50,23 @@ class _OlderFormat(Exception):
     """A cache file of an older FORMAT_VERSION: recomputed quietly."""
 
 
-def basis_key(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None) -> str:
-    """Content hash of everything that determines the modal basis of `model`."""
+def basis_key(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
+              solver="serial") -> str:
+    """Content hash of everything that determines the modal basis of `model`.
+
+    A solver other than ``"serial"`` (``"slepc"``) adds its name to the hashed
+    parts; the serial key is unchanged.
+    """
+    parts = [{"n_modes": None if n_modes is None else int(n_modes),
+              "f_max": None if f_max is None else float(f_max),
+              "tol_eig": float(tol_eig), "shift_hz": None if shift_hz is None else float(shift_hz)}]
+    if solver != "serial":
+        parts.append({"solver": str(solver)})
     return content_hash(
         "modal-basis", FORMAT_VERSION,
         model.body.points, model.body.cells,
         model_fingerprint(model),
-        {"n_modes": None if n_modes is None else int(n_modes),
-         "f_max": None if f_max is None else float(f_max),
-         "tol_eig": float(tol_eig), "shift_hz": None if shift_hz is None else float(shift_hz)},
+        *parts,
     )
 
 
@@ -169,7 +177,7 @@ def load_basis(path, key: str) -> ModalBasis:
 
 
 def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
-              cache=True, cache_dir=None, progress=None) -> ModalBasis:
+              cache=True, cache_dir=None, progress=None, solver="serial") -> ModalBasis:
     """The modal basis of `model`, from the cache when it is there.
 
     Parameters
@@ -181,23 +189,30 @@ def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
         Use (read and write) the cache.
     cache_dir : str or path-like, optional
         Cache location; default from `modalsuper.cache.cache_dir`.
+    solver : {"serial", "slepc"}, optional
+        As in `ModalBasis.compute`; part of the key when not ``"serial"``.
+        With ``"slepc"`` under MPI every rank calls this, rank 0 writes the file.
 
     Returns
     -------
-    ModalBasis
-        ``info["cache_hit"]`` says whether it was read from disk.
+    ModalBasis or None
+        ``info["cache_hit"]`` says whether it was read from disk. None on the
+        MPI ranks other than 0 of a SLEPc solve (a cache hit is read by all).
     """
     kwargs = dict(n_modes=n_modes, f_max=f_max, tol_eig=tol_eig, shift_hz=shift_hz)
-    if not cache:
-        basis = ModalBasis.compute(model, progress=progress, **kwargs)
-        basis.info["cache_hit"] = False
+
+    def compute():
+        basis = ModalBasis.compute(model, progress=progress, solver=solver, **kwargs)
+        if basis is not None:
+            basis.info["cache_hit"] = False
         return basis
+
+    if not cache:
+        return compute()
     folder = usable_cache_dir(cache_dir, sub="bases", write=False)
     if folder is None:  # an unusable location: warned once, computed without the cache
-        basis = ModalBasis.compute(model, progress=progress, **kwargs)
-        basis.info["cache_hit"] = False
-        return basis
-    key = basis_key(model, **kwargs)
+        return compute()
+    key = basis_key(model, solver=solver, **kwargs)
     path = folder / f"{key}.h5"
     if path.exists():
         try:
@@ -211,8 +226,9 @@ def get_basis(model, *, n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None,
         except Exception as exc:  # any unreadable file is recomputed, never trusted
             warnings.warn(f"modal-basis cache file {path} is unusable ({exc}); recomputing",
                           CacheWarning, stacklevel=2)
-    basis = ModalBasis.compute(model, progress=progress, **kwargs)
-    basis.info["cache_hit"] = False
+    basis = compute()
+    if basis is None:  # an MPI rank other than 0: rank 0 holds the basis and writes it
+        return None
     if usable_cache_dir(cache_dir, sub="bases", write=True) is None:
         return basis  # a read-only cache folder: warned once, not stored
     try:

@@ -1,0 +1,231 @@
+"""``solver="slepc"``: the modal basis on SLEPc/PETSc under MPI (issue 18).
+
+Two kinds of tests:
+
+- without MPI (always run): the solver choice and its errors, the missing-packages message, the
+  cache key (the serial key plus the solver name), the node split;
+- ``@pytest.mark.mpi`` (skipped when petsc4py, slepc4py, mpi4py or ``mpiexec`` is missing; the
+  marker is not deselected by default, so a machine with the packages runs them): the
+  distributed solve on 1 and 2 ranks against the serial path on a P2 box of 4 725 DOFs
+  (oracle: the serial shift-invert Lanczos of `ModalBasis.compute`; frequencies to 1e-10
+  relative, principal angles of the subspaces in the M inner product to 1e-8).
+
+The box has three different sides, so no mode is degenerate and the subspace of the first
+modes is well defined (the smallest relative gap of its 20 lowest frequencies is 1.9e-2).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from modalsuper.errors import InputError
+from modalsuper.fem.constraints import RigidInsert
+from modalsuper.fem.model import FEModel, Material
+from modalsuper.geometry.structured import box_mesh
+from modalsuper.modal import slepc
+from modalsuper.modal.basis import ModalBasis
+from modalsuper.modal.cache import basis_key, get_basis
+from modalsuper.modal.slepc import ModelSpec, SlepcUnavailableError, node_ranges
+
+MAT = Material(E=1.0e6, nu=0.3, rho=1000.0)
+BOX = dict(L=1.0, b=0.37, c=0.23, n=(12, 4, 3), order=2)   # 4 725 DOFs
+N_MODES = 20
+FREQ_RTOL = 1e-10
+ANGLE_TOL = 1e-8
+
+
+def _have_slepc() -> bool:
+    try:
+        slepc.import_slepc()
+    except SlepcUnavailableError:
+        return False
+    return True
+
+
+HAVE_SLEPC = _have_slepc()
+MPIEXEC = shutil.which("mpiexec")
+needs_slepc = pytest.mark.skipif(not HAVE_SLEPC, reason="petsc4py/slepc4py/mpi4py not installed "
+                                 "(Debian: python3-petsc4py python3-slepc4py python3-mpi4py)")
+needs_mpiexec = pytest.mark.skipif(not (HAVE_SLEPC and MPIEXEC),
+                                   reason="SLEPc or an mpiexec launcher is missing")
+
+
+# -- without MPI ------------------------------------------------------------------------
+def test_missing_packages_is_one_error_that_says_how_to_install(monkeypatch):
+    for name in ("petsc4py", "slepc4py", "mpi4py"):
+        monkeypatch.setitem(sys.modules, name, None)       # import fails as if absent
+    monkeypatch.setattr(slepc, "_DEBIAN_SITE", ())
+    with pytest.raises(SlepcUnavailableError, match="apt-get install python3-petsc4py"):
+        slepc.import_slepc()
+    model = FEModel.from_body(box_mesh(1.0, 0.5, 0.5, n=(3, 2, 2), order=2), MAT)
+    with pytest.raises(ImportError, match='solver="slepc" needs petsc4py'):
+        ModalBasis.compute(model, n_modes=3, solver="slepc")
+
+
+def test_cli_without_packages_is_one_line_exit_2(monkeypatch, capsys):
+    from modalsuper.cli.main import main
+
+    for name in ("petsc4py", "slepc4py", "mpi4py"):
+        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setattr(slepc, "_DEBIAN_SITE", ())
+    rc = main(["modes", "no-such-mesh.msh", "--solver", "slepc"])   # refused before meshing
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "python3-slepc4py" in err[0]
+
+
+def test_serial_path_never_imports_petsc():
+    code = ("import sys; from modalsuper.fem.model import FEModel, Material; "
+            "from modalsuper.geometry.structured import box_mesh; "
+            "from modalsuper.modal.basis import ModalBasis; "
+            "m = FEModel.from_body(box_mesh(1.0, 0.5, 0.5, n=(4, 2, 2), order=2), "
+            "Material(1e6, 0.3, 1e3)); ModalBasis.compute(m, n_modes=5); "
+            "print(sorted(k for k in sys.modules if k.split('.')[0] in "
+            "('petsc4py', 'slepc4py', 'mpi4py')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"
+
+
+def test_unknown_solver_and_constrained_body_are_refused():
+    body = box_mesh(1.0, 0.5, 0.5, n=(3, 2, 2), order=2)
+    model = FEModel.from_body(body, MAT)
+    with pytest.raises(InputError, match="solver must be one of .*'bogus'"):
+        ModalBasis.compute(model, n_modes=3, solver="bogus")
+    ins = body.with_regions(insert=np.arange(4))
+    cmodel = FEModel.from_body(ins, MAT, constraint=RigidInsert("insert", free=("x",)))
+    with pytest.raises(InputError, match='solver="slepc" supports free bodies only'):
+        ModalBasis.compute(cmodel, n_modes=3, solver="slepc")
+
+
+def test_bad_counts_are_refused_before_petsc():
+    body = box_mesh(1.0, 0.5, 0.5, n=(1, 1, 1), order=1)
+    with pytest.raises(InputError, match="n_modes=100 is more than this model allows"):
+        slepc.compute_basis(body, MAT, n_modes=100)
+    with pytest.raises(InputError, match="f_max must be a positive frequency"):
+        slepc.compute_basis(body, MAT, f_max=-1.0)
+    with pytest.raises(InputError, match="shift_hz must be positive"):
+        slepc.compute_basis(body, MAT, n_modes=2, shift_hz=0.0)
+    with pytest.raises(InputError, match="material_index is needed"):
+        slepc.compute_basis(body, {"*": MAT}, n_modes=2)
+
+
+def test_key_is_the_serial_key_plus_the_solver_name():
+    body = box_mesh(1.0, 0.5, 0.5, n=(3, 2, 2), order=2)
+    model = FEModel.from_body(body, MAT)
+    spec = ModelSpec.from_body(body, MAT)
+    serial = basis_key(model, n_modes=5)
+    assert basis_key(spec, n_modes=5) == serial            # the spec hashes as the model
+    assert basis_key(model, n_modes=5, solver="serial") == serial
+    assert basis_key(spec, n_modes=5, solver="slepc") != serial
+    assert basis_key(spec, n_modes=5, solver="slepc") == basis_key(model, n_modes=5,
+                                                                    solver="slepc")
+    with pytest.raises(InputError, match="assembler must be one of"):
+        ModelSpec.from_body(body, MAT, assembler="fortran")
+
+
+def test_node_ranges_cover_every_node_once():
+    b = node_ranges(1001, 4)
+    assert b[0] == 0 and b[-1] == 1001 and np.all(np.diff(b) >= 250)
+    with pytest.raises(InputError, match="n_nodes must be an integer >= n_ranks=4"):
+        node_ranges(3, 4)
+    with pytest.raises(InputError, match="n_ranks must be a positive integer"):
+        node_ranges(10, 0)
+
+
+# -- with MPI ----------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def serial_box():
+    model = FEModel.from_body(box_mesh(**BOX), MAT)
+    return model, ModalBasis.compute(model, n_modes=N_MODES)
+
+
+def _compare(model, ref, omega, phi, phi0):
+    """Largest relative frequency difference and sines of the largest principal angles."""
+    M = model.M
+    rel = float(np.max(np.abs(omega - ref.omega) / ref.omega))
+
+    def sin_angle(A, B):                                   # A, B M-orthonormal columns
+        R = B - A @ (A.T @ (M @ B))
+        return float(np.sqrt(max(np.linalg.eigvalsh(R.T @ (M @ R)).max(), 0.0)))
+
+    return rel, sin_angle(ref.phi, phi), sin_angle(ref.phi0, phi0)
+
+
+_SCRIPT = textwrap.dedent("""
+    import json, sys, numpy as np
+    from modalsuper.fem.model import Material
+    from modalsuper.geometry.structured import box_mesh
+    from modalsuper.modal.basis import ModalBasis
+    from modalsuper.modal.slepc import ModelSpec
+    box, k, out = json.loads(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+    box["n"] = tuple(box["n"])
+    spec = ModelSpec.from_body(box_mesh(**box), Material(1.0e6, 0.3, 1000.0))
+    b = ModalBasis.compute(spec, n_modes=k, solver="slepc")
+    if b is not None:
+        np.savez(out, omega=b.omega, phi=b.phi, phi0=b.phi0, n_ranks=b.info["n_ranks"],
+                 rank_dofs=[r["n_dofs"] for r in b.info["ranks"]])
+""")
+
+
+def _mpirun(n, tmp_path):
+    """The script on `n` ranks under mpiexec, in a clean environment; its npz."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
+    env.update(OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1",
+               OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
+    out = tmp_path / f"ranks{n}.npz"
+    cmd = [MPIEXEC, "-n", str(n), sys.executable, "-c", _SCRIPT, json.dumps(BOX),
+           str(N_MODES), str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return np.load(out)
+
+
+@pytest.mark.mpi
+@needs_mpiexec
+@pytest.mark.parametrize("n_ranks", [1, 2])
+def test_ranks_reproduce_the_serial_basis(serial_box, tmp_path, n_ranks):
+    model, ref = serial_box
+    d = _mpirun(n_ranks, tmp_path)
+    assert int(d["n_ranks"]) == n_ranks and int(d["rank_dofs"].sum()) == model.n_dofs
+    if n_ranks > 1:
+        assert d["rank_dofs"].max() < model.n_dofs            # the rows really are split
+    rel, s_elastic, s_rigid = _compare(model, ref, d["omega"], d["phi"], d["phi0"])
+    assert rel < FREQ_RTOL, rel
+    assert s_elastic < ANGLE_TOL and s_rigid < ANGLE_TOL, (s_elastic, s_rigid)
+    M = model.M
+    np.testing.assert_allclose(d["phi"].T @ (M @ d["phi"]), np.eye(N_MODES), atol=1e-12)
+    assert np.abs(d["phi0"].T @ (M @ d["phi"])).max() < 1e-12
+
+
+@pytest.mark.mpi
+@needs_slepc
+def test_in_process_solve_is_cached_like_the_serial_basis(serial_box, tmp_path):
+    import h5py
+
+    model, ref = serial_box
+    spec = ModelSpec.from_body(model.body, MAT)
+    b = get_basis(spec, n_modes=N_MODES, solver="slepc", cache_dir=tmp_path)
+    assert b.info["cache_hit"] is False and b.info["n_ranks"] == 1
+    rel, s_elastic, s_rigid = _compare(model, ref, b.omega, b.phi, b.phi0)
+    assert rel < FREQ_RTOL and s_elastic < ANGLE_TOL and s_rigid < ANGLE_TOL
+    key = basis_key(model, n_modes=N_MODES, solver="slepc")
+    path = tmp_path / "bases" / f"{key}.h5"
+    serial_file = tmp_path / "serial.h5"
+    from modalsuper.modal.cache import save_basis
+
+    save_basis(ref, serial_file, "k")
+    with h5py.File(path) as f, h5py.File(serial_file) as g:
+        assert sorted(f) == sorted(g) and sorted(f.attrs) == sorted(g.attrs)
+        assert all(f[n].shape == g[n].shape and f[n].dtype == g[n].dtype for n in f)
+        assert "SLEPc" in json.loads(f.attrs["info"])["solver"]
+    again = get_basis(spec, n_modes=N_MODES, solver="slepc", cache_dir=tmp_path)
+    assert again.info["cache_hit"] is True
+    np.testing.assert_array_equal(again.phi, b.phi)
