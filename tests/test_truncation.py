@@ -15,8 +15,8 @@ from modalsuper.fem import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.loads import ForceHistories, HalfSine, Load, Rectangle
 from modalsuper.modal import ModalBasis
-from modalsuper.response.truncation import (pulse_energy_below, static_compliance_kept,
-                                            truncation_report)
+from modalsuper.response.truncation import (load_norm2, pulse_energy_below,
+                                            static_compliance_kept, truncation_report)
 
 
 def _half_sine_share(T, f_cut):
@@ -74,3 +74,37 @@ def test_static_compliance_share_against_the_dense_spectral_sum(box):
                         "nyquist_hz"}
     assert rep["f_max_kept_hz"] == pytest.approx(five.freq.max())
     assert 0 < rep["static_compliance_kept"] < 1 and 0 < rep["pulse_energy_below_f_max"] <= 1
+
+
+def _dense_load_norm2(model, F):
+    return float(F @ np.linalg.solve(model.M.toarray(), F))
+
+
+@pytest.mark.parametrize("where", ["corner", "spread"])
+def test_load_norm2_against_the_dense_solve(box, where):
+    """`load_norm2` (conjugate gradients) against numpy's dense solve of M x = F, to 1e-10."""
+    model = box[0]
+    F = np.zeros(model.n_dofs)
+    if where == "corner":
+        F[3 * np.argmax(model.body.points.sum(axis=1))] = 2.0
+    else:
+        F[:] = np.random.default_rng(5).normal(size=model.n_dofs)
+    assert load_norm2(model, F) == pytest.approx(_dense_load_norm2(model, F), rel=1e-10)
+    assert load_norm2(model, np.zeros(model.n_dofs)) == 0.0
+
+
+def test_load_norm2_falls_back_to_the_factorisation_when_cg_fails(box, monkeypatch):
+    import scipy.sparse.linalg as spla
+
+    model = box[0]
+    F = np.zeros(model.n_dofs)
+    F[7] = 1.0
+    calls = []
+
+    def no_convergence(A, b, **kw):
+        calls.append(kw)
+        return np.zeros_like(b), 5          # info > 0: not converged
+
+    monkeypatch.setattr(spla, "cg", no_convergence)
+    assert load_norm2(model, F) == pytest.approx(_dense_load_norm2(model, F), rel=1e-10)
+    assert len(calls) == 1

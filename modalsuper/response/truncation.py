@@ -69,12 +69,39 @@ def effective_force(load) -> np.ndarray:
     return np.asarray(load.F)
 
 
+#: Relative residual of the conjugate-gradient solve ``M x = F`` in `load_norm2`.
+LOAD_NORM_CG_RTOL = 1e-12
+
+
 def load_norm2(model, F) -> float:
-    """``F^T M^-1 F`` (N^2/kg): the load's size in the norm the modes split exactly."""
+    """``F^T M^-1 F`` (N^2/kg): the load's size in the norm the modes split exactly.
+
+    Solved by conjugate gradients with the diagonal of M as preconditioner (a
+    consistent mass matrix is well conditioned once scaled by its diagonal:
+    tens of iterations, against a sparse Cholesky factorisation that cost
+    about 1 s of the demo horse's 3 s conservation stage), to the relative
+    residual `LOAD_NORM_CG_RTOL`; the factorisation (`factorize_spd`) when
+    CG does not converge. The error of the quadratic form is of the order of
+    the squared residual.
+    """
+    import inspect
+
+    import scipy.sparse.linalg as spla
+
     F = np.asarray(F, dtype=np.float64)
     if not np.any(F):
         return 0.0
-    return float(F @ factorize_spd(model.M).solve(F))
+    M = model.M
+    d = M.diagonal()
+    if np.all(d > 0):
+        inv_d = 1.0 / d
+        pre = spla.LinearOperator(M.shape, matvec=lambda r: inv_d * np.ravel(r), dtype=np.float64)
+        # scipy >= 1.12 calls the relative tolerance rtol, older versions tol
+        tol = "rtol" if "rtol" in inspect.signature(spla.cg).parameters else "tol"
+        x, info = spla.cg(M, F, atol=0.0, M=pre, maxiter=2000, **{tol: LOAD_NORM_CG_RTOL})
+        if info == 0:
+            return float(F @ x)
+    return float(F @ factorize_spd(M).solve(F))
 
 
 def _total_history(load):
