@@ -28,9 +28,11 @@ def build_parser() -> argparse.ArgumentParser:
     from . import animate, demo
     from . import modes
     from . import run
+    from . import sweep
 
     modes.add_parser(sub)
     run.add_parser(sub)
+    sweep.add_parser(sub)
     demo.add_parser(sub)
     animate.add_parser(sub)
     return parser
