@@ -154,6 +154,12 @@ CONTACT_OMEGA_H_MAX = 1.0
 #: Default contact step: the contact-time estimate divided by this.
 CONTACT_STEPS_PER_ESTIMATE = 400
 
+#: A contact whose work (energy after / before - 1, exact modal energies) exceeds this
+#: is solved again with the step halved (default step only), at most
+#: `CONTACT_WORK_REFINE` times; a rigid frictionless wall does no work (issue 14).
+CONTACT_WORK_TARGET = 1e-5
+CONTACT_WORK_REFINE = 2
+
 #: The residual flexibility R must be positive semi-definite: eigenvalues
 #: below -this * max eigenvalue are an error; smaller negative ones (rounding
 #: of the subtraction G - Phi Omega^-2 Phi^T) are set to zero.

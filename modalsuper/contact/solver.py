@@ -24,6 +24,18 @@ number, the spectral radius of ``D^-1 Wc diag(alpha) Wc^T`` with ``alpha =
 A1(h) - A2(h) / h`` (the amplification of a persistent contact's force from
 one step to the next), must be below `tolerances.CONTACT_STABILITY_LIMIT`;
 the step is halved until it is (or, with an explicit ``wall.dt``, refused).
+A rigid wall does no work: the energy after the contact (every mode, closed
+form) is compared with the energy before, and a contact that did more than
+`tolerances.CONTACT_WORK_TARGET` of it in work is solved again with the
+default step halved (at most `tolerances.CONTACT_WORK_REFINE` times; a body
+that brings fast vibration into the contact needs it).
+
+A general start (a tumbling body's return) may begin slightly inside the
+wall: the hand-over from the floating frame allows the linear theory's
+``O(theta^2 r)`` difference. Such a penetration is kept, not pushed out (the
+node's gap is counted from where it starts, with a note): pushing it out
+released its elastic energy as work of the wall (3e-3 of the energy on one
+return of the demo's free horse).
 
 After the force has vanished for a while the body flies freely; the next
 touch of any boundary node near the wall is found from the closed form (a
@@ -151,7 +163,9 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         The plane ``normal . x = offset`` of the wall, m (default
         `RigidWall.plane_offset`: `wall.gap` from the nearest boundary node of
         the reference configuration). With a general start the automatic
-        candidates are the boundary nodes within reach of the plane at t = 0.
+        candidates are the boundary nodes within reach of the plane at t = 0;
+        a node that starts inside the wall keeps that penetration (its gap is
+        counted from there, and ``info["notes"]`` says so).
 
     Returns
     -------
@@ -223,51 +237,76 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
                                                                           unit="m")
     g_nb = body.points[nb] @ normal - d + _normal_rows(Phi, nb, normal) @ q_init
     band = nb[g_nb <= max(wall.gap, g_nb.min()) + 20.0 * reach]
+    # a general start may begin inside the wall (a tumbling body's hand-over from the floating
+    # frame allows the O(theta^2 r) difference of the linear theory): that penetration is kept,
+    # not pushed out, since pushing it out releases its elastic energy as work of the wall
+    lift = np.zeros(body.n_points)
+    lift[nb] = np.maximum(-g_nb, 0.0)
+    notes = []
+    if lift.any():
+        notes.append(f"the start is {lift.max():.3g} m inside the wall at {np.count_nonzero(lift)} "
+                     "boundary nodes: their gaps are counted from there (kept, not pushed out)")
     if offset is None or not (isinstance(wall.candidates, str) and wall.candidates == "auto"):
         nodes = wall.candidate_nodes(model, reach, nb)
     else:
         nodes = nb[g_nb <= max(g_nb.min(), 0.0) + reach]
     timings["setup"] = time.perf_counter() - t0
-    notes = []
-    for widen in range(MAX_WIDEN + 1):
-        out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d, t_est,
-                     horizon, rigid, dict(backend=backend, cache=cache, cache_dir=cache_dir),
-                     max_steps, timings, notes)
-        extra = out.pop("penetrating")
-        if extra.size == 0:
+    flex = dict(backend=backend, cache=cache, cache_dir=cache_dir)
+    step_scale = 1.0
+    for refine in range(tol.CONTACT_WORK_REFINE + 1):
+        for widen in range(MAX_WIDEN + 1):
+            out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d,
+                         lift, t_est, horizon, rigid, flex, max_steps, timings, notes, step_scale)
+            extra = out.pop("penetrating")
+            if extra.size == 0:
+                break
+            if widen == MAX_WIDEN:
+                raise ContactError(f"boundary nodes outside the candidates still penetrate the "
+                                   f"wall after {MAX_WIDEN} widenings (e.g. nodes "
+                                   f"{extra[:5].tolist()})")
+            log.info("widening the contact candidates by %d nodes", extra.size)
+            nodes = np.union1d(nodes, extra)
+        t1 = time.perf_counter()
+        B = _dof_rows(nodes, normal, n_dofs)
+        load = ForceHistories(B, out["t"], out["force"])
+        energy_after = _energy_after(basis, load, out, q_init, qd_init, omega_all)
+        timings["energy"] = timings.get("energy", 0.0) + time.perf_counter() - t1
+        work = energy_after - energy_before
+        if wall.dt is not None or abs(work) <= tol.CONTACT_WORK_TARGET * energy_before:
             break
-        if widen == MAX_WIDEN:
-            raise ContactError(f"boundary nodes outside the candidates still penetrate the wall "
-                               f"after {MAX_WIDEN} widenings (e.g. nodes {extra[:5].tolist()})")
-        log.info("widening the contact candidates by %d nodes", extra.size)
-        nodes = np.union1d(nodes, extra)
-    t1 = time.perf_counter()
-    B = _dof_rows(nodes, normal, n_dofs)
-    load = ForceHistories(B, out["t"], out["force"])
-    # the energy after, from every mode of the basis driven by the found force
-    t_sep = out["episodes"][-1].t_end if out["episodes"] else 0.0
-    from ..response.modal import modal_response
-    resp = modal_response(basis, load, [t_sep + 0.0], q_init=q_init,
-                          qd_init=qd_init, derivatives=(0, 1))
-    q, v = resp.q[:, 0], resp.qd[:, 0]
-    energy_after = 0.5 * float(v @ v + (omega_all * q) @ (omega_all * q))
-    timings["energy"] = time.perf_counter() - t1
+        if refine == tol.CONTACT_WORK_REFINE:
+            notes.append(f"the contact does {work / energy_before:.2g} of the energy in work "
+                         f"with the step h = {out['h']:.3g} s, after {refine} halvings")
+            break
+        log.info("contact work %.2g of the energy with h = %.3g s: halving the step",
+                 work / energy_before, out["h"])
+        step_scale /= 2.0
     timings["total"] = time.perf_counter() - t0
-    info = dict(timings_s=timings, n_widen=widen, t_estimate=t_est, notes=notes,
+    info = dict(timings_s=timings, n_widen=widen, n_refine=refine, t_estimate=t_est, notes=notes,
                 n_steps=int(out["t"].size), residual_backend=out["backend"])
     return ContactResult(
         wall=wall, nodes=nodes, t=out["t"], force=out["force"], load=load, v0=v0,
         q_init=q_init, qd_init=qd_init, offset=d,
         episodes=tuple(out["episodes"]), energy_before=energy_before,
-        energy_after=energy_after, work=energy_after - energy_before,
+        energy_after=energy_after, work=work,
         max_penetration=out["pen"], max_penetration_mid=out["pen_mid"],
         stability=out["rho"], dt=out["h"], n_modes_contact=out["N"],
         residual_size=out["r_size"], residual_flexibility=out["R"], energy_history=out["energy"], info=info)
 
 
-def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est):
+def _energy_after(basis, load, out, q_init, qd_init, omega_all):
+    """Total energy after the last separation: every mode of the basis driven by the force, J."""
+    from ..response.modal import modal_response
+    t_sep = out["episodes"][-1].t_end if out["episodes"] else 0.0
+    resp = modal_response(basis, load, [t_sep + 0.0], q_init=q_init, qd_init=qd_init,
+                          derivatives=(0, 1))
+    q, v = resp.q[:, 0], resp.qd[:, 0]
+    return 0.5 * float(v @ v + (omega_all * q) @ (omega_all * q))
+
+
+def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale=1.0):
     """Step h, dynamic elastic modes N, residual R, D and the stability number."""
-    h = wall.dt if wall.dt is not None else t_est / tol.CONTACT_STEPS_PER_ESTIMATE
+    h = wall.dt if wall.dt is not None else step_scale * t_est / tol.CONTACT_STEPS_PER_ESTIMATE
     omega_el = omega_all[n_r:]
     for _ in range(12):
         if wall.n_modes_contact is not None:
@@ -321,8 +360,8 @@ def _modal_state(name, x, n):
     return x.copy()
 
 
-def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d, t_est, horizon,
-           rigid, flex, max_steps, timings, notes):
+def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d, lift, t_est,
+           horizon, rigid, flex, max_steps, timings, notes, step_scale=1.0):
     normal = np.asarray(wall.normal)
     t0 = time.perf_counter()
     B = _dof_rows(nodes, normal, model.n_dofs)
@@ -331,14 +370,14 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
         time.perf_counter() - t0
     t1 = time.perf_counter()
     Wc = _normal_rows(Phi, nodes, normal)
-    g0c = model.body.points[nodes] @ normal - d
-    h, N, R, D, C, rho = _choose_step(wall, Gc, Wc, omega_all, n_r, t_est)
+    g0c = model.body.points[nodes] @ normal - d + lift[nodes]
+    h, N, R, D, C, rho = _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale)
     n_dyn = n_r + N
     Wd = Wc[:, :n_dyn]
     Wn = Wc[:, n_dyn:]                   # quasi-static modes: their free motion is known
     other = np.setdiff1d(band, nodes)
     Wo = _normal_rows(Phi, other, normal)
-    g0o = model.body.points[other] @ normal - d
+    g0o = model.body.points[other] @ normal - d + lift[other]
     # mid-step weights of f_k and f_{k+1}: q(h/2) = c q + A0 v + f_k (A1 - A2/h) + f_{k+1} A2/h
     a = [kern.trig(float(w), 0.5 * h, 0.0, 0.0) for w in omega_all[:n_dyn]]
     mid_fk = np.array([x[3] - x[4] / h for x in a])
@@ -358,8 +397,8 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
         penetrating = np.zeros(0, dtype=np.int64)
         n_steps = 0
         while True:
-            t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d, Phi,
-                                  omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
+            t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d - lift[band],
+                                  Phi, omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
             if t_touch is None:
                 break
             theta = float(np.linalg.norm(_rotation_angle(q[:n_r] + (t_touch - t) * v[:n_r], rigid)))
@@ -519,7 +558,7 @@ def _next_touch(q, v, t, horizon, points, band, normal, d, Phi, omega, *, slack)
     if t >= horizon:
         return None
     W = _normal_rows(Phi, band, normal)
-    g0 = points[band] @ normal - d + slack   # detection: a touch is a gap below -slack
+    g0 = points[band] @ normal - d + slack   # (d: scalar or per node of band); detection: a touch is a gap below -slack
     el = omega > 0
     amp = np.zeros(omega.size)
     amp[el] = np.hypot(q[el], v[el] / omega[el])
