@@ -76,7 +76,7 @@ from ._ffrf_kernels import _accelerations_many, _rates, _velocities_many
 from .response import FloatingResponse, floating_response
 
 __all__ = ["InertiaInvariants", "inertia_invariants", "CoupledRigidMotion", "CoupledResponse",
-           "coupled_response", "coupled_from_floating", "decoupling_error"]
+           "coupled_response", "coupled_from_floating", "decoupling_error", "spin_ratio"]
 
 _LEVI = np.zeros((3, 3, 3))
 _LEVI[0, 1, 2] = _LEVI[1, 2, 0] = _LEVI[2, 0, 1] = 1.0
@@ -273,12 +273,14 @@ class CoupledRigidMotion:
         Y = np.empty((tau.size, self._y0.size))
         done = tau == 0.0  # the initial state itself (also before any integration)
         Y[done] = self._y0
-        for t0, t1, sol in self._segments:
-            mask = ~done & (tau <= t1)
-            if mask.any():
-                Y[mask] = sol(np.clip(tau[mask], t0, t1)).T if mask.sum() > 1 \
-                    else sol(float(np.clip(tau[mask][0], t0, t1)))[None]
-                done |= mask
+        # each time to the first segment that ends at or after it
+        ends = np.array([s[1] for s in self._segments])
+        k = np.searchsorted(ends, tau, side="left")
+        for j in np.unique(k[~done]):
+            t0, t1, sol = self._segments[j]
+            mask = ~done & (k == j)
+            Y[mask] = sol(np.clip(tau[mask], t0, t1)).T if mask.sum() > 1 \
+                else sol(float(np.clip(tau[mask][0], t0, t1)))[None]
         return Y
 
     def velocities(self, Y):
@@ -303,6 +305,74 @@ class CoupledRigidMotion:
         R = _rotation_matrices(Y[:, :4])
         w, _ = self.velocities(Y)
         return R, np.einsum("tij,tj->ti", R, w)
+
+    def kinematics(self, tau):
+        """R, the inertial angular velocity and the elastic state at ``tau = t - t_start``.
+
+        Parameters
+        ----------
+        tau : array_like, shape (n_t,)
+            Times since t_start, s (>= 0).
+
+        Returns
+        -------
+        R : ndarray, shape (n_t, 3, 3)
+        Omega : ndarray, shape (n_t, 3)
+            rad/s, inertial frame.
+        q, qd : ndarray, each (n_t, N)
+            Elastic modal coordinates (sqrt(kg) m) and their rates, body frame.
+        """
+        Y = self.states(tau)
+        R = _rotation_matrices(Y[:, :4])
+        w, qd = self.velocities(Y)
+        n = self._inv.omega.size
+        return R, np.einsum("tij,tj->ti", R, w), Y[:, 7:7 + n].copy(), qd
+
+    def envelope(self, tau_a, tau_b):
+        """Largest rotation rates and modal amplitudes over ``[tau_a, tau_b]`` (integrated first).
+
+        Sampled at every DOP853 step in the interval, the midpoints between
+        them and the ends: the step follows the fastest kept mode, and the
+        quantities below change on the slow scales of the rotation and of the
+        coupling (`floating.recontact` multiplies them by a safety factor to
+        bound its gaps).
+
+        Parameters
+        ----------
+        tau_a, tau_b : float
+            The interval, s since t_start (0 <= tau_a <= tau_b).
+
+        Returns
+        -------
+        dict
+            ``omega`` (max |Omega|, rad/s), ``alpha`` (max |Omega'|, rad/s^2),
+            ``amplitude`` (N,) (max of ``sqrt(q_k^2 + (q'_k / omega_k)^2)``,
+            sqrt(kg) m: bounds |q_k| and |q'_k| / omega_k), ``amplitude_rate`` (N,)
+            (max of ``sqrt(q'_k^2 + (q''_k / omega_k)^2) / omega_k``: bounds
+            |q''_k| / omega_k^2), ``n_samples``.
+        """
+        tau_a, tau_b = float(tau_a), float(tau_b)
+        if not (0.0 <= tau_a <= tau_b and np.isfinite(tau_b)):
+            raise InputError(f"the envelope's interval must satisfy 0 <= tau_a <= tau_b, got "
+                             f"[{tau_a!r}, {tau_b!r}] s")
+        self._extend(tau_b)
+        ts = [np.array([tau_a, tau_b])]
+        for t0, t1, sol in self._segments:
+            if t1 >= tau_a and t0 <= tau_b:
+                ts.append(sol.ts[(sol.ts >= tau_a) & (sol.ts <= tau_b)])
+        ts = np.unique(np.concatenate(ts))
+        ts = np.unique(np.concatenate([ts, 0.5 * (ts[1:] + ts[:-1])]))
+        Y = self.states(ts)
+        w, qd = self.velocities(Y)
+        wd, qdd = self.accelerations(Y)
+        om = self._inv.omega
+        w_pos = np.where(om > 0, om, 1.0)
+        q = Y[:, 7:7 + om.size]
+        amp = np.sqrt(q**2 + (qd / w_pos) ** 2).max(axis=0)
+        rate = (np.sqrt(qd**2 + (qdd / w_pos) ** 2) / w_pos).max(axis=0)
+        return dict(omega=float(np.linalg.norm(w, axis=1).max()),
+                    alpha=float(np.linalg.norm(wd, axis=1).max()),
+                    amplitude=amp, amplitude_rate=rate, n_samples=int(ts.size))
 
 
 @dataclass(frozen=True, eq=False)
@@ -539,3 +609,55 @@ def decoupling_error(fr, t=None, *, invariants=None) -> dict:
 
     parts = dict(vibration=share(h), inertia=share(Jq_w), centrifugal=share(Jc_w))
     return dict(angular_velocity=sum(parts.values()), **parts)
+
+
+def spin_ratio(fr) -> float:
+    """How much a floating-frame motion rotates at its start: ``|Omega| r_max / v_max``.
+
+    ``r_max`` is the largest distance of a node from the centre of mass and
+    ``v_max`` the fastest node's speed at t_start (rigid and elastic motion).
+    A body that does not rotate (an axial kick through the centre of mass, a
+    wall hit square) has a ratio of rounding size; `decoupling_error` is then
+    relative to a vanishing angular velocity and means nothing, and the
+    decoupled form is the linear theory's rigid motion to rounding
+    (`tolerances.FLOATING_SPIN_RTOL`).
+
+    Parameters
+    ----------
+    fr : FloatingResponse
+        Decoupled or coupled (the state at t_start is the same).
+
+    Returns
+    -------
+    float
+        Dimensionless, 0 for a body at rest.
+
+    Examples
+    --------
+    >>> from modalsuper.fem.model import FEModel, Material
+    >>> from modalsuper.geometry.structured import box_mesh
+    >>> from modalsuper.modal.basis import ModalBasis
+    >>> from modalsuper.floating import floating_response
+    >>> model = FEModel.from_body(box_mesh(1.0, 0.4, 0.3, n=(2, 1, 1), order=2),
+    ...                           Material(E=1e6, nu=0.3, rho=1000.0))
+    >>> basis = ModalBasis.compute(model, n_modes=3)
+    >>> r = spin_ratio(floating_response(basis, model, v0=model.rigid_modes() @ [0.1, 0, 0, 0, 0, 0]))
+    >>> bool(r < 1e-12)   # a translation: the spin is rounding
+    True
+    >>> fr = floating_response(basis, model, v0=model.rigid_modes() @ [0, 0, 0, 0, 0, 1.0])
+    >>> # a pure spin about z: r_max over the largest distance from the axis, sqrt(0.3125 / 0.29)
+    >>> bool(abs(spin_ratio(fr) - np.sqrt(0.3125 / 0.29)) < 1e-9)
+    True
+    """
+    if not isinstance(fr, FloatingResponse):
+        raise InputTypeError(f"fr must be a FloatingResponse, got {type(fr).__name__}")
+    dec = fr.decoupled if isinstance(fr, CoupledResponse) else fr
+    R0, Om0 = dec.rotation.at([0.0])
+    X = np.asarray(dec.model.body.points, dtype=np.float64)
+    phi = np.asarray(dec.basis.phi, dtype=np.float64)
+    y = X - dec.reference_com + (phi @ dec.q_start).reshape(-1, 3)
+    Ry = y @ R0[0].T
+    v = dec.com_velocity + np.cross(Om0[0], Ry) + (phi @ dec.qd_start).reshape(-1, 3) @ R0[0].T
+    v_max = float(np.linalg.norm(v, axis=1).max())
+    r_max = float(np.linalg.norm(X - dec.reference_com, axis=1).max())
+    return float(np.linalg.norm(Om0[0])) * r_max / v_max if v_max > 0 else 0.0
