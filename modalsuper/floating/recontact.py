@@ -22,6 +22,15 @@ decoupled floating frame: ``x_i(t) = c(t) + R(t) (X_i - X_c + u_e,i(t))``. A
 touch is a gap below ``RETURN_GAP_RTOL`` times the body's size; it is then
 located by bisection to the same tolerance.
 
+A coupled flight (`coupled.CoupledResponse`, the FFRF model integrated by
+DOP853) has no closed form to bound: its gaps are those of the integrated
+state (R, c, q and q' in the body frame), and the bounds come from the
+integrated solution itself, window by window ahead of the search
+(`CoupledRigidMotion.envelope`: |Omega|, |Omega'| and the modal amplitudes
+sampled at every step and between, times `RETURN_BOUND_SAFETY`); each window is
+a quarter of the time already searched, at least `_WINDOW_PERIODS` periods of
+the lowest mode, so the integration runs at most a quarter past the return.
+
 The search starts once the smallest gap exceeds ``RETURN_GAP_RTOL * size``
 after t_start (the lift-off; the contact solver resolves the re-contacts of
 the contact itself, within its own horizon, before the floating frame starts).
@@ -58,9 +67,19 @@ from ..errors import InputError, InputTypeError
 from ..geometry.validate import boundary_nodes
 from ..tolerances import RETURN_GAP_RTOL, RETURN_MAX_STEPS
 from ..validation import real_number
+from .coupled import CoupledResponse
 from .response import FloatingResponse
 
 __all__ = ["WallReturn", "wall_return"]
+
+#: The bounds of a coupled flight's gaps: the sampled maxima of its rotation rates and modal
+#: amplitudes (`CoupledRigidMotion.envelope`) times this factor. They change on the slow
+#: scales of the rotation and of the coupling, the samples are a step of the fastest mode
+#: apart: the factor covers what a sample can miss many times over.
+RETURN_BOUND_SAFETY = 1.5
+
+#: The first bound window of a coupled flight, in periods of its lowest elastic mode.
+_WINDOW_PERIODS = 2.0
 
 
 @dataclass(frozen=True)
@@ -142,6 +161,12 @@ class _Gaps:
         self.U = U
         self.count = 0
 
+    #: the bounds hold up to this time (the closed form: everywhere)
+    valid_until = np.inf
+
+    def refresh(self, t):
+        """Bounds from time t on (the decoupled ones hold everywhere)."""
+
     def rigid(self, t):
         """(g_r, g_r') of every boundary node at time t: the gaps without the vibration."""
         fr = self.fr
@@ -169,6 +194,61 @@ class _Gaps:
         g, _ = self(t)
         i = int(np.argmin(g))
         return float(g[i]), i
+
+
+class _CoupledGaps(_Gaps):
+    """`_Gaps` of a coupled flight: the integrated state, bounds per window (module docstring)."""
+
+    def __init__(self, fr, wall, nodes, d, t_end):
+        body = fr.model.body
+        self.fr, self.n, self.d, self.t_end = fr, np.asarray(wall.normal), d, float(t_end)
+        self.r = body.points[nodes] - fr.reference_com
+        phi = np.asarray(fr.basis.phi)
+        self.Phi = np.stack([phi[3 * nodes + c] for c in range(3)], axis=1)  # (n_b, 3, N)
+        self.w = fr.omega
+        self._node_norm = np.linalg.norm(self.Phi, axis=1)  # (n_b, N)
+        self._r_norm = np.linalg.norm(self.r, axis=1)
+        w1 = float(self.w[self.w > 0].min()) if np.any(self.w > 0) else 1.0
+        self._window = _WINDOW_PERIODS * 2.0 * np.pi / w1
+        self.count = 0
+        self.valid_until = -np.inf
+        self.refresh(fr.t_start)
+
+    def refresh(self, t):
+        """Bounds over ``[t, t + window]`` from the integrated solution."""
+        fr, k = self.fr, RETURN_BOUND_SAFETY
+        b = min(t + max(self._window, 0.25 * (t - fr.t_start)), self.t_end)
+        env = fr.rotation.envelope(t - fr.t_start, max(b, t) - fr.t_start)
+        om, al = k * env["omega"], k * env["alpha"]
+        amp, rate = k * env["amplitude"], k * env["amplitude_rate"]
+        U = self._node_norm @ amp
+        Ud = float((self._node_norm @ (self.w * amp)).max())
+        Udd = float((self._node_norm @ (self.w**2 * rate)).max())
+        rho = float(np.max(self._r_norm + U))
+        self.V = float(np.linalg.norm(fr.com_velocity)) + om * rho + Ud
+        self.A = al * rho + om * om * rho + 2.0 * om * Ud + Udd
+        self.A_rigid = (al + om * om) * float(self._r_norm.max())
+        self.U = U
+        self.valid_until = b
+
+    def _state(self, t):
+        fr = self.fr
+        R, Om, q, qd = fr.rotation.kinematics([t - fr.t_start])
+        return R[0], Om[0], q[0], qd[0], fr.com([t])[0]
+
+    def rigid(self, t):
+        R, Om, _, _, c = self._state(t)
+        Rr = self.r @ R.T
+        return (Rr + c) @ self.n - self.d, (np.cross(Om, Rr) + self.fr.com_velocity) @ self.n
+
+    def __call__(self, t, live=slice(None)):
+        R, Om, q, qd, c = self._state(t)
+        Phi = self.Phi[live]
+        Ry = (self.r[live] + Phi @ q) @ R.T
+        g = (Ry + c) @ self.n - self.d
+        gd = (np.cross(Om, Ry) + (Phi @ qd) @ R.T + self.fr.com_velocity) @ self.n
+        self.count += 1
+        return g, gd
 
 
 def _safe_step(g, gd, level, A):
@@ -200,7 +280,7 @@ def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
     ----------
     fr : FloatingResponse
         The motion after the contact (e.g. ``floating_response(basis, model,
-        contact.load, v0=contact.v0)``).
+        contact.load, v0=contact.v0)``), decoupled or coupled (`CoupledResponse`).
     wall : RigidWall
         The wall of the contact (its plane is placed as in `solve_contact`).
     t_end : float
@@ -239,7 +319,8 @@ def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
     body = fr.model.body
     nb = boundary_nodes(body.cells) if boundary is None else np.asarray(boundary, dtype=np.int64)
     d = wall.plane_offset(body, nb) if offset is None else real_number("offset", offset, unit="m")
-    gaps = _Gaps(fr, wall, nb, d)
+    gaps = (_CoupledGaps(fr, wall, nb, d, t_end) if isinstance(fr, CoupledResponse)
+            else _Gaps(fr, wall, nb, d))
     size = float(np.ptp(body.points, axis=0).max())
     tol = RETURN_GAP_RTOL * size
     allowance = real_number("allowance", allowance, nonneg=True, unit="m")
@@ -254,6 +335,10 @@ def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
     t, t_lift, g_min = fr.t_start, None, np.inf
     margin = 4.0 * float(gaps.U.max()) + tol
     while gaps.count <= RETURN_MAX_STEPS:
+        if t >= gaps.valid_until and t < t_end:  # a coupled flight's next window of bounds
+            gaps.refresh(t)
+            V, A = max(gaps.V, 1e-300), gaps.A
+            margin = 4.0 * float(gaps.U.max()) + tol
         level = tol if t_lift is not None else -tol - allowance
         if t_lift is None:
             g, gd = gaps(t)
@@ -288,7 +373,7 @@ def wall_return(fr, wall, *, t_end, boundary=None, offset=None,
         if t >= t_end:
             return WallReturn(None, None, t_end if t_lift is None else t_lift, t_end,
                               g_min, tol, gaps.count)
-        step = max(step, tol / V)
+        step = min(max(step, tol / V), max(gaps.valid_until - t, 0.0))
         t_prev, t = t, min(t + step, t_end)
     raise InputError(f"wall_return needed more than {RETURN_MAX_STEPS} gap evaluations up to "
                      f"t = {t:.6g} s of t_end = {t_end:.6g} s (smallest gap {g_min:.3g} m, "
