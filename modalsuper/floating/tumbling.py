@@ -17,6 +17,13 @@ such contacts, with no time stepping outside the contacts:
    contact is solved there, linearised about R_1, from that general start
    (`solve_contact(q_init=, qd_init=, offset=)`); then 1 again.
 
+Each flight uses the model ``frame`` asks for, as `floating_response` has
+them: the decoupled closed form (default), the coupled FFRF model
+(`modalsuper.floating.coupled`: rotation and modes with every coupling term,
+integrated by DOP853; the return search then bounds the gaps from the
+integrated solution) or, for ``frame="floating"``, whichever the switch picks
+for that flight, with the reason in the notes.
+
 Each segment k maps its local positions to the inertial frame by
 ``x = R_w,k x_local + b_w,k``; `TumblingMotion.at` evaluates any points at any
 times in the inertial frame, piecewise (the linear modal response during each
@@ -61,11 +68,13 @@ from ..errors import InputError, InputTypeError
 from ..geometry.validate import boundary_nodes
 from ..response.modal import check_times, modal_response
 from ..sensors import SensorSet, Signals
-from ..tolerances import CONTACT_WORK_RTOL, HANDOVER_RTOL
+from ..tolerances import (CONTACT_WORK_RTOL, COUPLED_RTOL_MAX, COUPLED_RTOL_MIN,
+                          FLOATING_OMEGA_RTOL, FLOATING_SPIN_RTOL, HANDOVER_RTOL)
 from ..validation import real_number
+from .coupled import CoupledResponse, spin_ratio
 from .recontact import WallReturn, wall_return
-from .response import (FLOATING_QUANTITIES, FloatingResponse, floating_response,
-                       observation_points, rotation_from_vector)
+from .response import (FLOATING_FRAMES, FLOATING_QUANTITIES, FloatingResponse,
+                       floating_response, observation_points, rotation_from_vector)
 
 __all__ = ["TumblingSegment", "TumblingMotion", "tumbling_motion"]
 
@@ -95,7 +104,8 @@ class TumblingSegment:
     contact : ContactResult
         The contact, in local time and coordinates.
     floating : FloatingResponse
-        The flight after it (local; starts at ``floating.t_start``).
+        The flight after it (local; starts at ``floating.t_start``): a
+        `coupled.CoupledResponse` when the flight uses the coupled FFRF model.
     t_floating : float
         Inertial time the flight starts, s.
     t_end : float
@@ -104,6 +114,9 @@ class TumblingSegment:
         next segment's ``t0`` (e.g. ``np.linspace(t_floating, t_end, n, endpoint=False)``).
     wall_return : WallReturn
         The search for the next return (local times).
+    frame_reason : str
+        Which floating-frame model the flight uses and why (``frame="floating"``:
+        the switch's estimate; empty when the model was asked for).
     handover : float
         Largest distance between a boundary node's position in the floating frame
         and in the linear theory of the contact at the start of the flight, m:
@@ -124,6 +137,13 @@ class TumblingSegment:
     wall_return: WallReturn
     handover: float = 0.0
     energy_jump: float = 0.0
+    frame_reason: str = ""
+
+    @property
+    def frame(self) -> str:
+        """The flight's model: ``"floating-coupled"`` or ``"floating-decoupled"``."""
+        return ("floating-coupled" if isinstance(self.floating, CoupledResponse)
+                else "floating-decoupled")
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,10 +265,14 @@ class TumblingMotion:
             if i_f.size:
                 fr = seg.floating
                 tau = _local(seg, t[i_f])
-                q, qd = _elastic_state_many(fr, tau)
+                if isinstance(fr, CoupledResponse):
+                    Rl, Wl, q, qd = fr.rotation.kinematics(tau - fr.t_start)
+                    q, qd = q.T, qd.T
+                else:
+                    q, qd = _elastic_state_many(fr, tau)
+                    Rl, Wl = fr.rotation.at(tau - fr.t_start)
                 ue = (basis.phi @ q).reshape(n, 3, -1)
                 ued = (basis.phi @ qd).reshape(n, 3, -1)
-                Rl, Wl = fr.rotation.at(tau - fr.t_start)
                 Rg = np.einsum("ij,tjk->tik", seg.rotation, Rl)
                 Wg = Wl @ seg.rotation.T
                 cg = fr.com(tau) @ seg.rotation.T + seg.shift
@@ -366,6 +390,11 @@ class TumblingMotion:
                  s.t_floating) for s in self.segments]
 
     @property
+    def frames(self) -> tuple:
+        """Each flight's model (`TumblingSegment.frame`), in order."""
+        return tuple(s.frame for s in self.segments)
+
+    @property
     def note(self):
         """One line: the contacts and how the record ends."""
         n = len(self.segments)
@@ -384,6 +413,42 @@ def _elastic_state(fr, tau):
     c, s = np.cos(w * dt), np.sin(w * dt)
     q = fr.q_start * c + np.divide(fr.qd_start * s, w, out=fr.qd_start * dt, where=w > 0)
     return q, fr.qd_start * c - fr.q_start * w * s
+
+
+def _flight_state(fr, tau):
+    """R (3, 3), inertial Omega (3,), elastic q and q' (body frame) of a flight at local time tau.
+
+    The closed form on a decoupled flight; the integrated state on a coupled one.
+    """
+    if isinstance(fr, CoupledResponse):
+        R, W, q, qd = fr.rotation.kinematics([tau - fr.t_start])
+        return R[0], W[0], q[0], qd[0]
+    R, W = fr.rotation.at([tau - fr.t_start])
+    q, qd = _elastic_state(fr, tau)
+    return R[0], W[0], q, qd
+
+
+def _build_flight(basis, model, contact, frame, omega_rtol, rtol):
+    """The flight after `contact` in the model `frame` asks for, and why that model."""
+    fr = floating_response(basis, model, contact.load, q_init=contact.q_init,
+                           qd_init=contact.qd_init, frame=frame, omega_rtol=omega_rtol,
+                           rtol=rtol)
+    if frame != "floating":
+        return fr, ""
+    coupled = isinstance(fr, CoupledResponse)
+    ratio = spin_ratio(fr)
+    if coupled and ratio <= FLOATING_SPIN_RTOL:
+        # the estimate is relative to a vanishing angular velocity: the decoupled form is the
+        # linear theory's rigid motion to rounding (as `workflows.motion.load_then_floating`)
+        return fr.decoupled, (f"decoupled: the body does not rotate (spin {ratio:.2g} of the "
+                              f"fastest node's speed <= FLOATING_SPIN_RTOL = "
+                              f"{FLOATING_SPIN_RTOL:g})")
+    if coupled:
+        return fr, f"coupled FFRF model, {fr.reason}"
+    err = fr.coupling["angular_velocity_error"]
+    limit = FLOATING_OMEGA_RTOL if omega_rtol is None else omega_rtol
+    return fr, (f"decoupled: its estimated angular-velocity error {err:.3g} <= omega_rtol = "
+                f"{limit:g}")
 
 
 def _handover(fr, contact, basis, model, nb):
@@ -416,7 +481,8 @@ def _modal_rigid(basis, model, v, omega):
 
 
 def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_init=None,
-                    max_contacts=MAX_CONTACTS, cache=True, cache_dir=None) -> TumblingMotion:
+                    max_contacts=MAX_CONTACTS, frame="floating-decoupled", omega_rtol=None,
+                    rtol=1e-10, cache=True, cache_dir=None) -> TumblingMotion:
     """Contacts and floating-frame flights of a free body hitting a wall, up to `t_end`.
 
     Parameters
@@ -434,6 +500,20 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
         defaults to zero when only `qd_init` is given.
     max_contacts : int, optional
         Most contacts resolved; the record ends at the next return with a note.
+    frame : {"floating-decoupled", "floating", "floating-coupled"}, optional
+        The model of every flight, as `floating_response`'s: the decoupled
+        closed form (default), the coupled FFRF model
+        (`modalsuper.floating.coupled`, DOP853), or ``"floating"``: decided per
+        flight, the coupled model when `coupled.decoupling_error` estimates the
+        decoupled form's angular-velocity error above `omega_rtol` (a flight that
+        does not rotate, `coupled.spin_ratio` at most
+        `tolerances.FLOATING_SPIN_RTOL`, keeps the decoupled form); each flight's
+        choice and reason go into `TumblingSegment.frame_reason` and the notes.
+    omega_rtol : float, optional
+        The switch's tolerance for ``frame="floating"``; default
+        `tolerances.FLOATING_OMEGA_RTOL` (1e-3).
+    rtol : float, optional
+        DOP853 relative tolerance of the coupled flights.
     cache, cache_dir
         Passed to `solve_contact` (the contact flexibility).
 
@@ -446,7 +526,9 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
     TypeError
         `wall` or `contact` of the wrong type.
     ValueError
-        `t_end` not after the first contact, a bad `max_contacts`, a body that is not free.
+        `t_end` not after the first contact, a bad `max_contacts`, a body that is not
+        free, an unknown `frame`, `omega_rtol` not a positive number, `rtol` outside
+        the DOP853 range.
     """
     if not isinstance(wall, RigidWall):
         raise InputTypeError(f"wall must be a RigidWall, got {type(wall).__name__}")
@@ -456,6 +538,17 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
     t_end = real_number("t_end", t_end, positive=True, unit="s")
     if isinstance(max_contacts, bool) or int(max_contacts) != max_contacts or max_contacts < 1:
         raise InputError(f"max_contacts must be an integer >= 1, got {max_contacts!r}")
+    if not isinstance(frame, str) or frame not in FLOATING_FRAMES:
+        raise InputError(f"frame must be one of {list(FLOATING_FRAMES)}, got {frame!r}")
+    if omega_rtol is not None and (isinstance(omega_rtol, bool) or not isinstance(
+            omega_rtol, (int, float, np.floating)) or not np.isfinite(omega_rtol)
+            or omega_rtol <= 0):
+        raise InputError(f"omega_rtol must be a positive relative tolerance (e.g. 1e-3) or "
+                         f"None, got {omega_rtol!r}")
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating)) or not (
+            COUPLED_RTOL_MIN <= rtol <= COUPLED_RTOL_MAX):
+        raise InputError(f"rtol must lie in [{COUPLED_RTOL_MIN:g}, {COUPLED_RTOL_MAX:g}] "
+                         f"(DOP853's useful range), got rtol = {rtol!r}")
     kw = dict(cache=cache, cache_dir=cache_dir)
     if qd_init is not None and q_init is None:
         q_init = np.zeros(np.shape(qd_init))
@@ -469,13 +562,16 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
     Rw, bw, t0 = np.eye(3), np.zeros(3), 0.0
     segments, notes = [], []
     while True:
-        fr = floating_response(basis, model, contact.load, q_init=contact.q_init,
-                               qd_init=contact.qd_init)
+        fr, why = _build_flight(basis, model, contact, frame, omega_rtol, rtol)
+        if why:
+            notes.append(f"flight {len(segments) + 1}: {why}")
+            log.info("%s", notes[-1])
         t_fly = t0 + fr.t_start
         if t_fly >= t_end:
             notes.append(f"the record ends during contact {len(segments) + 1}")
             back = WallReturn(None, None, t_end - t0, t_end - t0, np.nan, 0.0, 0)
-            segments.append(TumblingSegment(t0, Rw, bw, contact, fr, t_fly, t_end, back))
+            segments.append(TumblingSegment(t0, Rw, bw, contact, fr, t_fly, t_end, back,
+                                            frame_reason=why))
             break
         local_wall = RigidWall(wall.speed, normal=Rw.T @ n, gap=0.0, dt=wall.dt,
                                n_modes_contact=wall.n_modes_contact)
@@ -499,22 +595,20 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
                          "hand-over to the floating frame")
             log.warning("%s", notes[-1])
         segments.append(TumblingSegment(t0, Rw, bw, contact, fr, t_fly, t1, back, handover,
-                                        e_jump))
+                                        e_jump, why))
         if back.time is None:
             break
         if len(segments) >= max_contacts:
             notes.append(f"node {back.node} returns to the wall at t = {t1:.6g} s, beyond "
                          f"max_contacts = {max_contacts}: the record ends there")
             segments[-1] = TumblingSegment(t0, Rw, bw, contact, fr, t_fly, t1, back, handover,
-                                           e_jump)
+                                           e_jump, why)
             t_end = t1
             break
         # the state at the return, carried into a frame aligned with the current orientation
         tau = back.time
-        Rl, Wl = fr.rotation.at([tau - fr.t_start])
-        Rl, Wl = Rl[0], Wl[0]
+        Rl, Wl, q_e, qd_e = _flight_state(fr, tau)
         cl = fr.com([tau])[0]
-        q_e, qd_e = _elastic_state(fr, tau)
         Rw_new = Rw @ Rl
         bw_new = Rw @ cl + bw - Rw_new @ Xc
         qd_r = _modal_rigid(basis, model, Rl.T @ fr.com_velocity, Rl.T @ Wl)
