@@ -105,13 +105,11 @@ def test_a_floating_frame_on_a_constrained_body_is_refused_before_meshing(frame,
     assert not (folder / f"out_{frame}").exists()
 
 
-def test_coupled_with_a_wall_is_refused():
+def test_coupled_with_a_wall_is_a_valid_scene():
     d = _bar_scene(frame="floating-coupled")
     d["load"] = {"kind": "wall", "speed": 0.1}
-    with pytest.raises(SceneError, match=r"frame = 'floating-coupled' is not available with "
-                                         r"\[load\] kind = \"wall\""):
-        Scene.from_dict(d)
-    Scene.from_dict({**d, "motion": {"frame": "floating"}})  # the tumbling body is fine
+    assert Scene.from_dict(d).motion == {"frame": "floating-coupled"}  # the tumbling body
+    assert Scene.from_dict({**d, "motion": {"frame": "floating"}}).motion["frame"] == "floating"
 
 
 def test_default_frame_per_body(folder):
@@ -246,22 +244,33 @@ def test_linear_is_unchanged(folder):
 
 
 # -- the tumbling box comes back to a tilted wall -----------------------------------------
-def test_a_wall_scene_resolves_every_return_and_says_so(folder):
+@pytest.mark.parametrize("frame", [None, "floating-coupled"], ids=["default", "coupled"])
+def test_a_wall_scene_resolves_every_return_and_says_so(folder, frame):
+    """The box's flights have coupling estimates of 3e-3 to 0.5: the default "floating"
+    switches every one of them to the coupled model, as "floating-coupled" asks."""
     wall = {"kind": "wall", "speed": 0.1, "normal": [1.0, 0.3, 0.0], "gap": 0.01}
     d = {"body": {"mesh": "box.vtu"}, "material": {"E": 1e5, "nu": 0.3, "rho": 1000.0},
-         "modes": {"n_modes": 12}, "load": wall, "time": {"t_end": 12.0, "fs": 25.0},
+         "modes": {"n_modes": 12}, "load": wall, "time": {"t_end": 5.0, "fs": 25.0},
          "sensors": [{"name": "end", "point": [0.1, 1.0, 0.1]}]}
+    if frame is not None:
+        d["motion"] = {"frame": frame}
     res = run_scene(Scene.from_dict(d, base_dir=folder), cache=False)
-    assert res.frame == "floating" and res.modes_used.size == 12
-    data = _read_wall(write_results(res, folder / "wall"))
+    assert res.frame == (frame or "floating") and res.modes_used.size == 12
+    data = _read_wall(write_results(res, folder / f"wall_{frame}"))
     # independently: the same tumbling motion from the mesh
     body, model, basis = _independent(folder, 1e5, "box.vtu", 12)
     motion = tumbling_motion(basis, model, RigidWall(0.1, normal=(1.0, 0.3, 0.0), gap=0.01),
-                             t_end=12.0)
+                             t_end=5.0, frame=frame or "floating")
     n_returns = len(motion.segments) - 1
     assert n_returns >= 2
+    assert motion.frames == ("floating-coupled",) * len(motion.segments)
     assert data["note"].count("returns to the wall") == n_returns, data["note"]
-    assert data["frame"] == "floating-decoupled" and data["episodes"] == \
+    assert data["note"].count("coupled FFRF model, switched from the decoupled form") == \
+        (len(motion.segments) if frame is None else 0), data["note"]
+    assert "coupled FFRF" in data["note"]
+    assert {"omega_ratio", "vibration_angular_momentum", "angular_velocity_error"} <= \
+        set(data["coupling"])
+    assert data["frame"] == "floating-coupled" and data["episodes"] == \
         len(motion.segments[0].contact.episodes)
     sset = SensorSet.from_body(body, [Sensor("end", point=[0.1, 1.0, 0.1])])
     expect = motion.at(sset, data["t"]).values[0]
@@ -282,6 +291,7 @@ def _read_wall(path):
         g = f["rigid"]
         out = {k: g[k][:] for k in ("com", "rotation", "omega")}
         out.update({k: g.attrs[k] for k in ("angular_momentum", "frame", "note")})
+        out["coupling"] = json.loads(g.attrs["coupling"])
         out["t"], out["end"] = f["time"][:], f["signals/end"][:]
         out["episodes"] = f["contact/episodes"].shape[0]
     return out

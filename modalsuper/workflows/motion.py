@@ -11,16 +11,18 @@ in uniform motion, the finite torque-free rotation R(t), the elastic modes in
 the body frame). `LoadThenFloating.at` gives inertial displacements, velocities
 or accelerations of sensors at any times, piecewise; `LoadThenFloating.rigid`
 the centre of mass, R(t) and the inertial angular velocity. A wall scene uses
-`modalsuper.floating.tumbling_motion` instead (the same ``at`` and ``rigid``);
+`modalsuper.floating.tumbling_motion` instead (the same ``at`` and ``rigid``;
+its flights in the model ``frame`` asks for, decided per flight for "floating");
 `rigid_record` turns either (or the linear theory, `linear_rigid`) into the
 arrays and attributes of ``/rigid`` in ``results.h5``.
 
 ``frame = "floating"`` asks `floating_response` for its automatic choice (the
 decoupled closed form unless its estimated angular-velocity error exceeds
 `tolerances.FLOATING_OMEGA_RTOL`, then the coupled FFRF model), with one
-exception: a body that does not rotate (the rigid rotation's speed at the node
-farthest from the centre of mass at most `tolerances.FLOATING_SPIN_RTOL` of the
-fastest node's speed, e.g. an axial pulse through the centre of mass) keeps the
+exception: a body that does not rotate (`floating.coupled.spin_ratio`: the rigid
+rotation's speed at the node farthest from the centre of mass at most
+`tolerances.FLOATING_SPIN_RTOL` of the fastest node's speed, e.g. an axial pulse
+through the centre of mass) keeps the
 decoupled form, which is then the linear theory's rigid motion to rounding; the
 switch's estimate is relative to a vanishing angular momentum there and means
 nothing. The note says which model was used and why.
@@ -198,20 +200,6 @@ class LoadThenFloating:
         return self.floating.note + (f"; {self.reason}" if self.reason else "")
 
 
-def _spin_ratio(basis, model, load, t_start, v0):
-    """|Omega| r_max / max nodal speed at `t_start`, in the linear theory."""
-    r = modal_response(basis, load, [t_start], v0=v0, model=model if v0 is not None else None,
-                       derivatives=(1,))
-    qd = np.asarray(r.qd)[:, 0]
-    P, _ = _h0_projection(basis, model)
-    spin = float(np.linalg.norm((P @ qd[:basis.n_rigid])[3:]))
-    X = np.asarray(model.body.points, dtype=np.float64)
-    r_max = float(np.linalg.norm(X - np.asarray(model.center_of_mass), axis=1).max())
-    v = (np.hstack([basis.phi0, basis.phi]) @ qd).reshape(-1, 3)
-    v_max = float(np.linalg.norm(v, axis=1).max())
-    return spin * r_max / v_max if v_max > 0 else 0.0
-
-
 def load_then_floating(basis, model, load=None, *, v0=None, frame="floating",
                        t_coupling=None) -> LoadThenFloating:
     """The motion of a free body: linear during `load`, the floating frame after it.
@@ -235,16 +223,18 @@ def load_then_floating(basis, model, load=None, *, v0=None, frame="floating",
     -------
     LoadThenFloating
     """
+    from ..floating.coupled import CoupledResponse, spin_ratio
+
     _check_free(basis, model)
-    reason, ask = "", frame
-    if frame == "floating":
-        ratio = _spin_ratio(basis, model, load, load_end(load), v0)
+    reason = ""
+    fr = floating_response(basis, model, load, v0=v0, frame=frame, t_coupling=t_coupling)
+    if frame == "floating" and isinstance(fr, CoupledResponse):
+        ratio = spin_ratio(fr)
         if ratio <= tol.FLOATING_SPIN_RTOL:
-            ask = "floating-decoupled"
+            fr = fr.decoupled
             reason = (f"the body does not rotate (spin {ratio:.2g} of the fastest node's speed "
                       f"<= FLOATING_SPIN_RTOL = {tol.FLOATING_SPIN_RTOL:g}): the decoupled "
                       "form, the linear theory's rigid motion to rounding")
-    fr = floating_response(basis, model, load, v0=v0, frame=ask, t_coupling=t_coupling)
     return LoadThenFloating(floating=fr, reason=reason, _basis=basis, _model=model, _load=load,
                             _v0=v0)
 
@@ -268,10 +258,14 @@ def frame_used(motion) -> str:
     Parameters
     ----------
     motion : LoadThenFloating or TumblingMotion
-        (`tumbling_motion`'s flights are decoupled.)
+        For a tumbling body, its last flight's model (the one the ``/rigid``
+        record's angular momentum and coupling estimates are of; each flight's is
+        `TumblingMotion.frames`).
     """
     from ..floating.coupled import CoupledResponse
 
+    if isinstance(motion, TumblingMotion):
+        return motion.segments[-1].frame
     if isinstance(motion, LoadThenFloating) and isinstance(motion.floating, CoupledResponse):
         return "floating-coupled"
     return "floating-decoupled"
@@ -300,25 +294,31 @@ def rigid_record(motion, t) -> dict:
         inertial, ``angular_momentum`` (3,) N m s about the centre of mass after
         the last load or contact (the floating frame's: the rigid part for the
         decoupled model, the total for the coupled one), ``coupling`` (dict, the
-        estimates of the last flight), ``frame`` (the model used) and ``note``.
+        estimates of the last flight), ``frame`` (the model used; for a tumbling
+        body its last flight's, with every flight's in the note) and ``note``.
     """
     com, R, W = _columns(*motion.rigid(t))
     frame = frame_used(motion)
     if isinstance(motion, TumblingMotion):
-        from ..floating.coupled import decoupling_error
+        from ..floating.coupled import CoupledResponse, decoupling_error
 
         seg = motion.segments[-1]
         fr = seg.floating
         h = fr.angular_momentum([fr.t_start])[0] @ seg.rotation.T
         coupling = dict(fr.coupling)
-        err = decoupling_error(fr)["angular_velocity"]
-        coupling["angular_velocity_error"] = err
-        note = (f"{motion.note}; last flight from t = {seg.t_floating:.6g} s (times below in "
-                f"its segment's clock, which starts at t = {seg.t0:.6g} s): {fr.note}")
-        if err > tol.FLOATING_OMEGA_RTOL:
-            note += (f"; the decoupled flights' estimated angular-velocity error {err:.3g} "
-                     f"exceeds FLOATING_OMEGA_RTOL = {tol.FLOATING_OMEGA_RTOL:g} (the tumbling "
-                     "body has no coupled model yet)")
+        if "angular_velocity_error" not in coupling:
+            dec = fr.decoupled if isinstance(fr, CoupledResponse) else fr
+            coupling["angular_velocity_error"] = decoupling_error(dec)["angular_velocity"]
+        err = coupling["angular_velocity_error"]
+        frames = motion.frames
+        n_c = frames.count("floating-coupled")
+        note = (f"{motion.note}; flights: {n_c} coupled, {len(frames) - n_c} decoupled; last "
+                f"flight from t = {seg.t_floating:.6g} s (times below in its segment's clock, "
+                f"which starts at t = {seg.t0:.6g} s): {fr.note}")
+        if frame == "floating-decoupled" and err > tol.FLOATING_OMEGA_RTOL:
+            note += (f"; its estimated angular-velocity error {err:.3g} exceeds "
+                     f"FLOATING_OMEGA_RTOL = {tol.FLOATING_OMEGA_RTOL:g} ([motion] frame = "
+                     "\"floating\" would use the coupled model)")
     elif isinstance(motion, LoadThenFloating):
         fr = motion.floating
         h = fr.angular_momentum([fr.t_start])[0]

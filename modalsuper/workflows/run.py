@@ -20,7 +20,8 @@ frame by default, "linear" keeps the linear theory throughout (a rigid
 rotation as the infinitesimal field theta x r; the only choice for a
 constrained body). In the floating frame a wall scene is a tumbling body
 (`modalsuper.floating.tumbling_motion`: every return to the wall resolved as a
-new contact up to the end of the record; it uses every mode of the basis, no
+new contact up to the end of the record, each flight in the model ``frame``
+asks for, "floating" deciding per flight; it uses every mode of the basis, no
 skip rule or ``f_cut``), a force or pulse scene the linear response up to the
 end of the load and the floating frame after it
 (`modalsuper.workflows.motion.load_then_floating`, with the modes the skip rule
@@ -375,8 +376,8 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     motion = None
     if floating and scene.load["kind"] == "wall":
         say("the tumbling body: contact, flights in the floating frame, every return to the wall")
-        motion = tumbling_motion(basis, model, _wall(scene.load), t_end=t_rec, cache=cache,
-                                 cache_dir=cache_dir)
+        motion = tumbling_motion(basis, model, _wall(scene.load), t_end=t_rec, frame=frame,
+                                 cache=cache, cache_dir=cache_dir)
         contact = motion.segments[0].contact
         load, v0 = contact.load, contact.v0
     else:

@@ -414,7 +414,8 @@ def _load(d):
 
 
 def _motion(d, body, load):
-    """``[motion]``: the frame, checked against the choices, a constrained body and the load."""
+    """``[motion]``: the frame, checked against the choices and a constrained body (any load:
+    a wall scene is a tumbling body, its flights in the frame asked for)."""
     _check_table(d, "motion", {"frame": str})
     out = dict(d)
     if "frame" in out:
@@ -426,11 +427,6 @@ def _motion(d, body, load):
             raise SceneError(f"[motion] frame = {out['frame']!r} needs a free body, but "
                              f"[body.insert] constrains it (free = {free}); "
                              "use frame = \"linear\" or remove [body.insert]")
-        if out["frame"] == "floating-coupled" and load["kind"] == "wall":
-            raise SceneError("[motion] frame = 'floating-coupled' is not available with [load] "
-                             "kind = \"wall\": the flights between returns to the wall use the "
-                             "decoupled floating frame (`tumbling_motion`); use frame = "
-                             "\"floating\" (its coupling estimates are reported) or \"linear\"")
     return out
 
 
