@@ -216,6 +216,31 @@ def _check_geometry(body, curved):
         )
 
 
+def _prepare(body, material, assembler):
+    """Checked inputs of an assembly: (materials, index, lam, mu, rho, curved), per cell."""
+    if not isinstance(body, Body):
+        raise InputTypeError(f"body must be a Body, got {type(body).__name__}")
+    if assembler not in ASSEMBLERS:
+        raise InputError(f"assembler must be one of {ASSEMBLERS}, got {assembler!r}")
+    materials, index = _cell_materials(body, material)
+    mats = list(materials.values())
+    lam = np.array([m.lam for m in mats])[index]
+    mu = np.array([m.mu for m in mats])[index]
+    rho = np.array([m.rho for m in mats])[index]
+    curved = curved_cells(body)
+    _check_geometry(body, curved)
+    _warn_locking(materials, body.order)
+    return materials, index, lam, mu, rho, curved
+
+
+def _assemble(body, prep, assembler):
+    """K and M (CSR) of checked inputs (`_prepare`)."""
+    _, _, lam, mu, rho, curved = prep
+    if assembler == "numba":
+        return _assemble_numba(body, lam, mu, rho, curved)
+    return asm.assemble_skfem(body, lam, mu, rho, curved)
+
+
 def _freeze(A):
     A = sp.csr_matrix(A)
     A.sort_indices()
@@ -309,22 +334,17 @@ class FEModel:
         >>> model.n_dofs, round(model.total_mass, 9)
         (375, 250.0)
         """
-        if not isinstance(body, Body):
-            raise InputTypeError(f"body must be a Body, got {type(body).__name__}")
-        if assembler not in ASSEMBLERS:
-            raise InputError(f"assembler must be one of {ASSEMBLERS}, got {assembler!r}")
-        materials, index = _cell_materials(body, material)
-        mats = list(materials.values())
-        lam = np.array([m.lam for m in mats])[index]
-        mu = np.array([m.mu for m in mats])[index]
-        rho = np.array([m.rho for m in mats])[index]
-        curved = curved_cells(body)
-        _check_geometry(body, curved)
-        _warn_locking(materials, body.order)
-        if assembler == "numba":
-            K, M = _assemble_numba(body, lam, mu, rho, curved)
-        else:
-            K, M = asm.assemble_skfem(body, lam, mu, rho, curved)
+        prep = _prepare(body, material, assembler)
+        K, M = _assemble(body, prep, assembler)
+        return cls._finish(body, prep, K, M, constraint, assembler)
+
+    @classmethod
+    def _finish(cls, body, prep, K, M, constraint, assembler, moments=None):
+        """The model of assembled K and M: the constraint resolved, everything frozen.
+
+        `moments` is ``cell_mass_moments`` of the body when already known (a cache).
+        """
+        materials, index, _, _, rho, curved = prep
         insert, T = constraint, None
         if isinstance(insert, (list, tuple)):
             if len(insert) > 1:
@@ -336,7 +356,8 @@ class FEModel:
                 raise InputTypeError(
                     f"constraint must be a RigidInsert or None, got {type(insert).__name__}"
                 )
-            mass, moment = asm.cell_mass_moments(body.points, body.cells, rho, curved)
+            mass, moment = (asm.cell_mass_moments(body.points, body.cells, rho, curved)
+                            if moments is None else moments)
             constraint = insert.resolved(body, mass, moment)
             T = _freeze(constraint.transformation(body))
         curved.setflags(write=False)
