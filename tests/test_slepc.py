@@ -229,3 +229,41 @@ def test_in_process_solve_is_cached_like_the_serial_basis(serial_box, tmp_path):
     again = get_basis(spec, n_modes=N_MODES, solver="slepc", cache_dir=tmp_path)
     assert again.info["cache_hit"] is True
     np.testing.assert_array_equal(again.phi, b.phi)
+
+
+# -- [modes] solver in a scene ------------------------------------------------------------------
+def _bar_scene(solver):
+    return {"body": {"mesh": "bar.vtu"}, "material": {"E": 1e6, "nu": 0.3, "rho": 1000.0},
+            "modes": {"n_modes": 8, "solver": solver},
+            "load": {"kind": "force", "point": [1.0, 0.1, 0.1], "direction": [0.0, -1.0, 0.0],
+                     "impulse": 1.0, "duration": 0.01},
+            "time": {"t_end": 0.2, "fs": 500.0}, "motion": {"frame": "linear"},
+            "sensors": [{"name": "tip", "point": [0.0, 0.05, 0.05], "quantity": "velocity"}]}
+
+
+def test_scene_solver_key_is_checked():
+    from modalsuper.workflows.scene import Scene, SceneError
+
+    with pytest.raises(SceneError, match=r"\[modes\] solver must be one of \['serial', 'slepc'\], "
+                                         r"got 'arpack'"):
+        Scene.from_dict(_bar_scene("arpack"))
+    with pytest.raises(SceneError, match=r"\[modes\] solver must be a string"):
+        Scene.from_dict(_bar_scene(2))
+    assert Scene.from_dict(_bar_scene("slepc")).modes["solver"] == "slepc"
+
+
+@pytest.mark.mpi
+@needs_slepc
+def test_scene_with_the_slepc_solver_gives_the_serial_signals(tmp_path):
+    from modalsuper.geometry.io import save
+    from modalsuper.workflows.run import run_scene
+    from modalsuper.workflows.scene import Scene
+
+    save(box_mesh(1.0, 0.1, 0.1, n=(6, 1, 1), order=2), tmp_path / "bar.vtu")
+    out = {}
+    for solver in ("serial", "slepc"):
+        res = run_scene(Scene.from_dict(_bar_scene(solver), base_dir=tmp_path), cache=False)
+        out[solver] = (res.signals["velocity"]["tip"], res.info["solver"])
+    assert "SLEPc" in out["slepc"][1] and "SLEPc" not in out["serial"][1]
+    ref = out["serial"][0]
+    np.testing.assert_allclose(out["slepc"][0], ref, rtol=0, atol=1e-9 * np.abs(ref).max())

@@ -35,6 +35,8 @@ def run(args) -> int:
         scene = scene.with_merge_nodes()
     check_run(scene, args.out)                             # --out, sizes: before any meshing
     result = run_scene(scene, cache=not args.no_cache, progress=say)
+    if result is None:                                     # an MPI rank other than 0: done
+        return 0
     path = write_results(result, args.out)
     if not args.quiet:
         tr = result.truncation

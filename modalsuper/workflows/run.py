@@ -345,7 +345,9 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
 
     Returns
     -------
-    RunResult
+    RunResult or None
+        None only on the MPI ranks other than 0 of a ``[modes] solver = "slepc"`` run
+        under ``mpiexec`` (rank 0 holds the basis and runs the rest).
     """
 
     say = progress or (lambda m: None)
@@ -366,7 +368,10 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     timings["assemble"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     basis = get_basis(model, n_modes=scene.modes.get("n_modes"), f_max=scene.modes.get("f_max"),
-                      cache=cache, cache_dir=cache_dir, progress=say)
+                      cache=cache, cache_dir=cache_dir, progress=say,
+                      solver=scene.modes.get("solver", "serial"))
+    if basis is None:  # [modes] solver = "slepc" under mpiexec, a rank other than 0: it is done
+        return None
     timings["modes"] = time.perf_counter() - t0
 
     frame = resolve_frame(scene, basis, model)

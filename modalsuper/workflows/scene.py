@@ -16,7 +16,9 @@ Format (every table and key; ``*`` marks required ones)::
     [body.insert]              box* = [[x0, y0, z0], [x1, y1, z1]], free = ["x", ...]
     [material]               * E* (Pa), nu*, rho* (kg/m^3)
     [modes]                  * n_modes = int | f_max = Hz (one of them*);
-                               f_cut = Hz (skip modes above), skip_rtol (see run)
+                               f_cut = Hz (skip modes above), skip_rtol (see run);
+                               solver = "serial" | "slepc" (SLEPc under MPI, free bodies:
+                               `modalsuper.modal.slepc`)
     [load]                   * kind* = "wall" | "pulse" | "force"
                                wall:  the rigid wall as a contact (`modalsuper.contact`):
                                       speed*, normal = [nx, ny, nz] (from the wall into the
@@ -62,6 +64,7 @@ from ..errors import ModalsuperError
 from ..fem.constraints import RigidInsert
 from ..fem.model import LockingWarning, Material
 from ..geometry import shapes
+from ..modal.basis import SOLVERS
 from ..loads import Tabulated, WallImpact, history as pulse_history
 from ..report.output import check_file_names
 _NUM = (int, float)
@@ -349,7 +352,10 @@ def _body(d, base_dir):
 
 
 def _modes(d):
-    _check_table(d, "modes", {"n_modes": int, "f_max": _NUM, "f_cut": _NUM, "skip_rtol": _NUM})
+    _check_table(d, "modes", {"n_modes": int, "f_max": _NUM, "f_cut": _NUM, "skip_rtol": _NUM,
+                              "solver": str})
+    if d.get("solver", "serial") not in SOLVERS:
+        raise SceneError(f"[modes] solver must be one of {list(SOLVERS)}, got {d['solver']!r}")
     key = _one_of(d, ("n_modes", "f_max"), "modes")
     if d[key] <= 0:
         raise SceneError(f"[modes] {key} must be positive, got {d[key]!r}")

@@ -278,7 +278,7 @@ def scaled_basis(basis, *, E_factor, rho_factor, f_max=None):
     >>> b = ModalBasis(omega=np.array([1.0, 2.0]), phi=np.eye(3, 2), phi0=np.eye(3, 1)[:, ::-1],
     ...                rigid_labels=("x",), mode_numbers=np.array([1, 2]))
     >>> s = scaled_basis(b, E_factor=4.0, rho_factor=4.0)
-    >>> s.omega.tolist(), s.phi[0, 0]
+    >>> s.omega.tolist(), float(s.phi[0, 0])
     ([1.0, 2.0], 0.5)
     """
     for name, v in (("E_factor", E_factor), ("rho_factor", rho_factor)):
@@ -321,12 +321,13 @@ def _bases(scenes, *, cache_dir, say):
             fam = _family(scene)
             E, rho = scene.material["E"], scene.material["rho"]
             n_modes, f_max = scene.modes.get("n_modes"), scene.modes.get("f_max")
+            solver = scene.modes.get("solver", "serial")
             if fam not in bodies:
                 say(f"building the body of point {i}")
                 bodies[fam] = build_body(scene.body)
             body = bodies[fam]
             model = build_model(scene, body)
-            key = basis_key(model, n_modes=n_modes, f_max=f_max)
+            key = basis_key(model, n_modes=n_modes, f_max=f_max, solver=solver)
             ref = refs.get(fam)
             same = next((e for e in done.values() if e[0][0] == key), None)
             if same is not None:
@@ -341,7 +342,7 @@ def _bases(scenes, *, cache_dir, say):
                     continue
             say(f"modal basis for point {i} (E = {E:g} Pa, rho = {rho:g} kg/m^3)")
             basis = get_basis(model, n_modes=n_modes, f_max=f_max, cache_dir=cache_dir,
-                              progress=say)
+                              progress=say, solver=solver)
             refs.setdefault(fam, ((E, rho), basis))
             done[i] = ((key, basis), "cache" if basis.info.get("cache_hit") else "computed")
         except Exception as exc:  # a point that cannot be planned is a row, not a crash
