@@ -90,6 +90,22 @@ def test_files_exist(demo_out):
         assert (demo_out / name).is_file() and (demo_out / name).stat().st_size > 0, name
 
 
+def test_the_demo_writes_a_manifest_of_every_file_last(demo_out):
+    from modalsuper.report.output import MANIFEST, read_manifest, verify_run
+
+    man = read_manifest(demo_out)
+    assert man is not None and man["info"]["command"] == "modalsuper demo"
+    assert '"quick": true' in man["scene"]
+    on_disk = sorted(p.relative_to(demo_out).as_posix() for p in demo_out.rglob("*")
+                     if p.is_file() and p.name != MANIFEST)
+    assert on_disk == sorted(man["files"])               # nothing unlisted, nothing hidden left
+    assert "figures/constrained_nose_signal.png" in man["files"]
+    assert any(n.startswith("free_motion/") for n in man["files"])
+    assert set(verify_run(demo_out).values()) == {"ok"}
+    newest = max((demo_out / n).stat().st_mtime_ns for n in man["files"])
+    assert newest <= (demo_out / MANIFEST).stat().st_mtime_ns
+
+
 def test_summary_top_level(summary):
     m = summary["mesh"]
     assert m["n_nodes"] > 0 and m["n_cells"] > 0 and m["order"] == 2

@@ -221,3 +221,35 @@ def test_plot_rotation_angle():
     assert ax.get_ylim() == (0.0, 180.0) and ax.patches[0].get_gid() == "contact"
     with pytest.raises(ValueError, match=r"angle_deg must have shape \(n_t,\) = \(101,\)"):
         plot_rotation_angle(t, t[:5])
+
+
+@pytest.mark.gmsh
+def test_results_h5_has_the_free_horses_rigid_motion(demo, free):
+    h5py = pytest.importorskip("h5py")
+    m = free.motion
+    with h5py.File(demo[0] / "results.h5", "r") as f:
+        assert "rigid" not in f["constrained"]
+        g = f["free/rigid"]
+        com, R, W = g["com"][:], g["rotation"][:], g["omega"][:]
+        assert com.shape == (3, free.t.size) and R.shape == (3, 3, free.t.size)
+        picks = np.array([free.t.size // 2, free.t.size - 1])
+        c_ref, R_ref, W_ref = m.rigid(free.t[picks])
+        np.testing.assert_allclose(com[:, picks].T, c_ref, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.moveaxis(R[:, :, picks], -1, 0), R_ref, atol=1e-12)
+        np.testing.assert_allclose(W[:, picks].T, W_ref, rtol=1e-12, atol=1e-15)
+        RtR = np.einsum("jit,jkt->tik", R, R)
+        assert np.abs(RtR - np.eye(3)).max() < 1e-10            # rotations, not stretches
+        seg = m.segments[-1]
+        h = seg.floating.angular_momentum([seg.floating.t_start])[0] @ seg.rotation.T
+        np.testing.assert_allclose(g.attrs["angular_momentum"], h, rtol=1e-12)
+        assert "coupling" in g.attrs and g.attrs["frame"].startswith("floating")
+
+
+@pytest.mark.gmsh
+def test_the_free_horses_strip_shows_the_returns(summary, free):
+    times = summary["motion"]["free"]["strip_times"]
+    iv = free.motion.contact_intervals
+    assert iv[0][0] in times and iv[0][1] in times       # the first touch and separation
+    assert iv[1][0] in times and iv[-1][1] in times      # the first return and the last contact
+    assert times == sorted(times) and len(times) == 7
+    assert len(summary["motion"]["constrained"]["strip_times"]) == 6   # one contact: default

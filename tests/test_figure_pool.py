@@ -107,3 +107,17 @@ def test_an_interrupted_figure_write_keeps_the_earlier_file(tmp_path, monkeypatc
         save_figure(fig2, path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]
+
+
+def test_bad_strip_times():
+    from modalsuper.workflows.animate import MAX_STRIP, _strip_at
+    from modalsuper.workflows.demo import tumble_snapshots
+
+    assert _strip_at([0.0, 1.0]).tolist() == [0.0, 1.0]
+    for bad in ([], [1.0, 1.0], [0.0, np.nan], list(range(MAX_STRIP + 1)), [[0.0, 1.0]], "x"):
+        with pytest.raises(ValueError, match="strip_at must be"):
+            _strip_at(bad)
+    assert tumble_snapshots([(0.0, 0.5)], 1.0, 0.8).tolist() == [-0.5, 0.0, 0.5, 0.8]
+    for iv, period in (([], 1.0), ([(0.0, 0.5)], 0.0)):
+        with pytest.raises(ValueError, match="intervals must not be empty and period > 0"):
+            tumble_snapshots(iv, period, 10.0)

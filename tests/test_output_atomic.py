@@ -55,4 +55,6 @@ def test_an_interrupted_demo_leaves_no_summary_or_report(tmp_path, monkeypatch):
     run = SimpleNamespace(body=None, basis=None, summary={"timings_s": {"total": 0.0}})
     with pytest.raises(KeyboardInterrupt):
         demo.write_demo({"constrained": run, "free": run}, tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    # (the hidden .run.pending.json remembers the earlier files for the next run's clean-up)
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == \
+        ["notes.txt"]

@@ -223,3 +223,66 @@ def test_cli_run_writes_the_manifest(folder, capsys):
     assert main(["run", str(folder / "s.toml"), "--out", str(folder / "o"), "--no-cache"]) == 0
     assert "run.json" in capsys.readouterr().out
     assert set(verify_run(folder / "o").values()) == {"ok"}
+
+
+def _tree_run(out, files):
+    """A run that writes `files` (relative path -> text) through `RunOutput.tree`."""
+    with RunOutput(out) as ro:
+        with ro.tree() as stage:
+            for name, text in files.items():
+                (stage / name).parent.mkdir(parents=True, exist_ok=True)
+                (stage / name).write_text(text)
+    return ro
+
+
+def test_a_tree_of_files_is_staged_listed_and_its_stale_files_removed(tmp_path):
+    out = tmp_path / "out"
+    first = _tree_run(out, {"summary.json": "{}", "figures/a.png": "A", "series/f_0.vtu": "0",
+                            "series/f_1.vtu": "1"})
+    assert sorted(first.files) == ["figures/a.png", "series/f_0.vtu", "series/f_1.vtu",
+                                   "summary.json"]
+    assert set(verify_run(out).values()) == {"ok"}
+    (out / "figures" / "mine.txt").write_text("the user's")
+    second = _tree_run(out, {"summary.json": "{ }", "figures/b.png": "B"})
+    assert second.removed == ("figures/a.png", "series/f_0.vtu", "series/f_1.vtu")
+    assert not (out / "series").exists()                   # emptied by the clean-up: gone
+    assert (out / "figures" / "mine.txt").read_text() == "the user's"
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == \
+        ["figures", "figures/b.png", "figures/mine.txt", MANIFEST, "summary.json"]
+
+
+def test_an_interrupted_tree_run_leaves_the_earlier_files_and_no_manifest(tmp_path):
+    out = tmp_path / "out"
+    _tree_run(out, {"figures/a.png": "A"})
+    with pytest.raises(KeyboardInterrupt):
+        with RunOutput(out) as ro:
+            with ro.tree() as stage:
+                (stage / "figures").mkdir()
+                (stage / "figures" / "a.png").write_text("half")
+                raise KeyboardInterrupt
+    assert (out / "figures" / "a.png").read_text() == "A" and not (out / MANIFEST).exists()
+    third = _tree_run(out, {"b.txt": "b"})                # the next run still cleans up
+    assert third.removed == ("figures/a.png",) and not (out / "figures").exists()
+
+
+@pytest.mark.parametrize("name", ["../escape.txt", "a//b.txt", "a/./b.txt", "/abs.txt",
+                                  "a/CON.txt"])
+def test_a_staged_path_that_could_leave_the_folder_is_refused(tmp_path, name):
+    with pytest.raises(InputError, match="cannot be a file or HDF5 name"):
+        with RunOutput(tmp_path / "out") as ro:
+            with ro.file(name) as tmp:
+                tmp.write_text("x")
+
+
+def test_a_linked_folder_is_neither_written_through_nor_cleaned(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    _tree_run(out, {"figures/a.png": "A"})
+    (out / "figures" / "a.png").unlink()
+    (out / "figures").rmdir()
+    (out / "figures").symlink_to(elsewhere)
+    (elsewhere / "a.png").write_text("A")                  # same content as the listed file
+    with pytest.raises(InputError, match="is a link or a file"):
+        _tree_run(out, {"figures/b.png": "B"})
+    ro = _tree_run(out, {"c.txt": "c"})
+    assert ro.removed == () and (elsewhere / "a.png").read_text() == "A"

@@ -46,8 +46,10 @@ def _print_table(name, s, table):
 def run(args) -> int:
     from dataclasses import replace
 
+    from ..report.output import check_run_output
     from ..workflows.demo import DEFAULT, QUICK, VARIANTS, run_demo, write_demo
 
+    check_run_output(args.out)  # a folder that cannot take the output: before any heavy work
     say = progress_printer(args)
     config = replace(QUICK if args.quick else DEFAULT, wall=args.wall)
     t0 = time.perf_counter()
@@ -73,5 +75,5 @@ def run(args) -> int:
         if summary.get("figures_note"):
             print(f"\nfigures: {summary['figures_note']}")
         print(f"\nwrote {args.out}/ (report.md, report.html, summary.json, results.h5, "
-              f"body.vtu, body_free.vtu) in {wall:.1f} s")
+              f"body.vtu, body_free.vtu, run.json) in {wall:.1f} s")
     return 0

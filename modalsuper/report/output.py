@@ -53,6 +53,7 @@ from ..cache import atomic_path
 from ..errors import InputError, ModalsuperWarning
 
 __all__ = ["atomic_path", "atomic_write_text", "check_file_name", "check_file_names",
+           "check_relative_path",
            "check_output_dir", "check_run_output", "sha256_file", "read_manifest",
            "verify_run", "RunOutput", "OutputWarning", "MANIFEST", "MANIFEST_FORMAT"]
 
@@ -136,6 +137,44 @@ def check_file_name(name, what="name") -> str:
         raise bad("it is a reserved device name on Windows")
     if len(name.encode("utf-8")) > MAX_NAME_BYTES:
         raise bad(f"it is longer than {MAX_NAME_BYTES} bytes")
+    return name
+
+
+def check_relative_path(name, what="output file") -> str:
+    """`name` if it is a relative path of `check_file_name` components (``figures/a.png``).
+
+    The separator is ``/``; no component may be empty, ``.`` or ``..``, so the
+    path never leaves the folder it is relative to.
+
+    Parameters
+    ----------
+    name : str
+    what : str, optional
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+
+    Examples
+    --------
+    >>> check_relative_path("figures/nose_signal.png")
+    'figures/nose_signal.png'
+    >>> check_relative_path("../x.png")
+    Traceback (most recent call last):
+    ...
+    modalsuper.errors.InputError: output file '../x.png' cannot be a file or HDF5 name: it is a folder reference; use letters, digits, '_', '-' or '.'
+    """
+    if not isinstance(name, str) or not name:
+        return check_file_name(name, what)
+    for part in name.split("/"):
+        try:
+            check_file_name(part, what)
+        except InputError as exc:
+            raise InputError(str(exc).replace(repr(part), repr(name), 1)) from None
     return name
 
 
@@ -415,20 +454,23 @@ class RunOutput:
         Parameters
         ----------
         name : str
-            A plain file name (`check_file_name`).
+            A file name (`check_file_name`), or a relative path of such names
+            (`check_relative_path`: ``figures/a.png``).
 
         Yields
         ------
         Path
         """
         self._claim(name)
-        tmp = Path(tempfile.mkdtemp(prefix="file-", dir=self._staging)) / name
+        root = Path(tempfile.mkdtemp(prefix="file-", dir=self._staging))
+        tmp = root / name
+        tmp.parent.mkdir(parents=True, exist_ok=True)
         try:
             yield tmp
             if not tmp.is_file():
                 raise InputError(f"output file {name!r} was not written")
         except BaseException:
-            shutil.rmtree(tmp.parent, ignore_errors=True)
+            shutil.rmtree(root, ignore_errors=True)
             raise
         self._staged[name] = tmp
 
@@ -454,6 +496,30 @@ class RunOutput:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
 
+    @contextmanager
+    def tree(self):
+        """A temporary folder; every regular file below it is staged under its relative path.
+
+        For writers of several files in sub-folders (the demo's ``figures/``,
+        a ParaView series' frame folder): ``<tree>/figures/a.png`` becomes
+        ``figures/a.png`` of the output folder. Symbolic links are not staged.
+
+        Yields
+        ------
+        Path
+        """
+        tmp = Path(tempfile.mkdtemp(prefix="tree-", dir=self._staging))
+        try:
+            yield tmp
+            for p in sorted(tmp.rglob("*")):
+                if p.is_file() and not p.is_symlink():
+                    name = p.relative_to(tmp).as_posix()
+                    self._claim(name)
+                    self._staged[name] = p
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+
     # -- leaving: rename, clean up, manifest -------------------------------------------
     def __exit__(self, exc_type, exc, tb):
         if exc_type is not None:
@@ -474,7 +540,10 @@ class RunOutput:
                              "written": {n: e["sha256"] for n, e in files.items()}})
         for n, p in self._staged.items():
             os.chmod(p, 0o644)
-            os.replace(p, out / n)
+            target = out / n
+            if "/" in n:
+                _safe_parent(out, n).mkdir(parents=True, exist_ok=True)
+            os.replace(p, target)
         self.files = files
         self.removed = tuple(self._remove_stale())
         self.ended = _now()
@@ -489,8 +558,9 @@ class RunOutput:
             if name in self.files or name == MANIFEST:
                 continue
             try:
-                check_file_name(name)
-            except InputError:  # not a plain name: never follow it out of the folder
+                check_relative_path(name)
+                _safe_parent(self.path, name)
+            except InputError:  # not a plain relative name: never follow it out of the folder
                 continue
             p = self.path / name
             if p.is_symlink() or not p.is_file():
@@ -500,11 +570,13 @@ class RunOutput:
                               OutputWarning, stacklevel=3)
                 continue
             p.unlink()
+            _prune_empty(self.path, p.parent)
             yield name
 
     # -- helpers ----------------------------------------------------------------------
     def _claim(self, name):
-        check_file_name(name, "output file")
+        check_relative_path(name, "output file")
+        _safe_parent(self.path, name)
         if name in (MANIFEST, PENDING):
             raise InputError(f"output file {name!r} is reserved for the run manifest")
         if name in self._staged:
@@ -525,3 +597,26 @@ class RunOutput:
         if isinstance(name, str) and name.startswith(STAGING_PREFIX) and "/" not in name \
                 and "\\" not in name:
             shutil.rmtree(self.path / name, ignore_errors=True)
+
+
+def _safe_parent(out: Path, name: str) -> Path:
+    """The folder of the relative file `name` under `out`, refusing a linked or file component."""
+    parent = out
+    for part in name.split("/")[:-1]:
+        parent = parent / part
+        if parent.is_symlink() or (parent.exists() and not parent.is_dir()):
+            raise InputError(f"output file {name!r}: {str(parent)!r} is a link or a file, "
+                             "not a folder; remove it or choose another folder")
+    return parent
+
+
+def _prune_empty(out: Path, folder: Path) -> None:
+    """Remove `folder` and its parents below `out` while they are empty (after a stale file)."""
+    out = out.resolve()
+    folder = folder.resolve()
+    while folder != out and out in folder.parents:
+        try:
+            folder.rmdir()          # only an empty folder goes
+        except OSError:
+            return
+        folder = folder.parent

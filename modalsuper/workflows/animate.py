@@ -268,6 +268,22 @@ def strip_times(t_contact, period, *, approach=None) -> np.ndarray:
     return np.array(t + [t0, 0.5 * (t0 + t1), t1, t1 + 0.5 * period, t1 + period])
 
 
+#: Most snapshots of a motion strip (`write_motion`'s ``strip_at``).
+MAX_STRIP = 10
+
+
+def _strip_at(t):
+    try:
+        a = np.asarray(t, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"strip_at must be an array of times in s, got {t!r}") from None
+    if a.ndim != 1 or not 1 <= a.size <= MAX_STRIP or not np.all(np.isfinite(a)) \
+            or np.any(np.diff(a) <= 0):
+        raise InputError(f"strip_at must be 1 to {MAX_STRIP} finite, increasing times in s, "
+                         f"got {t!r}")
+    return a
+
+
 def lowest_excited_mode(basis, load, t, *, v0=None, model=None):
     """The lowest elastic mode the load excites: its number and frequency.
 
@@ -328,7 +344,7 @@ def motion_frames(motion, t, body, *, wall=None, title="", notes=()) -> MotionFr
 
 def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40, fps=10.0,
                  scale=None, approach=None, n_periods=3.0, wall=None, title="", notes=(),
-                 strip_dir=None, pictures=True) -> dict:
+                 strip_dir=None, pictures=True, strip_at=None) -> dict:
     """Strip (PNG), video (MP4 or GIF) and ParaView series of a motion.
 
     Parameters
@@ -357,12 +373,16 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
         Folder of ``<name>_motion.png`` (default `out_dir`).
     pictures : bool, optional
         False: the ParaView series only (no matplotlib, no encoder needed).
+    strip_at : array_like, optional
+        The strip's snapshot times, s: increasing, finite, 1 to `MAX_STRIP`
+        of them (default `strip_times`: approach, touch, mid contact,
+        separation and after; a tumbling body's caller passes its returns).
 
     Returns
     -------
     dict
         ``strip``, ``video`` (None without `pictures`), ``pvd`` (paths relative
-        to `out_dir`), ``scale``,
+        to `out_dir`), ``scale``, ``strip_times`` (s; empty without `pictures`),
         ``n_frames``, ``fps``, ``t_first``, ``t_last`` (s), ``n_periods``, ``timings_s``
         (``fields``, ``strip``, ``video``, ``series``).
     """
@@ -373,7 +393,12 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
     tm = {}
     t0 = time.perf_counter()
     t = frame_times(n_frames, t_contact, period, n_periods=n_periods, approach=approach)
-    t_snap = strip_times(t_contact, period, approach=approach) if pictures else np.zeros(0)
+    if not pictures:
+        t_snap = np.zeros(0)
+    elif strip_at is None:
+        t_snap = strip_times(t_contact, period, approach=approach)
+    else:
+        t_snap = _strip_at(strip_at)
     _check_motion(motion)
     fields = motion.fields(np.concatenate([t, t_snap]))     # one evaluation for both
     kw = dict(body=body, wall=wall, title=title, notes=tuple(notes))
@@ -401,6 +426,7 @@ def write_motion(motion, body, out_dir, name, *, t_contact, period, n_frames=40,
         return None if p is None else Path(p).resolve().relative_to(out.resolve()).as_posix()
 
     return dict(strip=rel(strip), video=rel(video), pvd=rel(pvd), scale=float(scale),
+                strip_times=[float(x) for x in t_snap],
                 n_frames=int(t.size), fps=float(fps), t_first=float(t[0]), t_last=float(t[-1]),
                 n_periods=float(n_periods), timings_s=tm)
 

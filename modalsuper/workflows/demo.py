@@ -119,7 +119,9 @@ summary.json
         or cache read), ``contact``, ``response``, ``spectra``, ``conservation``,
         ``export`` and ``total`` (the free horse with the contact wall also
         ``tumbling``: `tumbling_motion`); ``cache_hit`` (bool) is kept in
-        ``basis_cache_hit`` next to it.
+        ``basis_cache_hit`` next to it, and ``model_cache_hit`` says whether
+        K and M were read from the cache (`modalsuper.fem.cache.cached_model`)
+        instead of assembled.
     ``tumbling`` (free variant with the contact wall only)
         ``n_contacts`` (the first included), ``contact_times`` ([[first touch,
         start of the flight], ...] s), ``t_end`` (s, end of the motion),
@@ -187,23 +189,24 @@ import logging
 import math
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from ..report.hdf5 import jsonable, write_contact, write_h5, write_signals
+from ..report.hdf5 import jsonable, write_contact, write_h5, write_rigid, write_signals
 from ..errors import InputError
 from ..conservation import balance
 from ..contact import RigidWall, solve_contact
 from ..fem.constraints import MOTIONS, RigidInsert
 from ..floating.tumbling import MAX_CONTACTS, tumbling_motion
-from ..fem.model import FEModel, Material
+from ..fem.cache import cached_model, model_cache_hit
+from ..fem.model import Material
 from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
 from ..loads import WallImpact
 from ..modal.cache import get_basis
 from ..report.markdown import write_report
-from ..report.output import atomic_write_text
+from ..report.output import RunOutput, atomic_write_text
 from ..report.vtu import write_modes_vtu
 from ..response.modal import modal_response, observe
 from ..response.truncation import truncation_report
@@ -213,6 +216,7 @@ from ..spectra.rotating import rotating_line_spectrum
 from ..spectra.peaks import mode_clusters
 from ..report.motion import Wall
 from .animate import ModalMotion, SwitchedMotion, lowest_excited_mode, write_motion
+from .motion import rigid_record
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -450,7 +454,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
     t0 = time.perf_counter()
     cons = RigidInsert("insert", free=("x",)) if insert is not None else None
     material = Material(E=config.E, nu=config.nu, rho=config.rho)
-    model = FEModel.from_body(body, material, constraint=cons)
+    model = cached_model(body, material, constraint=cons, cache=cache, cache_dir=cache_dir)
     tm["assemble"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -592,6 +596,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
                           reaction_max={m: float(worst[MOTIONS.index(m)]) for m in bal.held}),
         sensors=sensors,
         timings_s=dict(tm, total=sum(tm.values())), basis_cache_hit=hit,
+        model_cache_hit=model_cache_hit(model),
     )
     if motion is not None:
         summary["tumbling"], summary["rotation"], summary["spectra_shares"] = \
@@ -765,6 +770,8 @@ def _write_h5(runs, path):
             g.create_dataset("freq_hz", data=r.basis.freq)
             if r.contact is not None:
                 write_contact(g, r.contact)
+            if r.motion is not None:    # the tumbling body: /<variant>/rigid, as a scene run
+                write_rigid(g, rigid_record(r.motion, r.t))
             s = r.summary
             g.attrs["n_rigid"] = s["n_rigid"]
             g.attrs["fs"] = s["record"]["fs"]
@@ -875,6 +882,45 @@ def _collect_figures(job, note):
     return files, ("; ".join(parts) or None)
 
 
+def tumble_snapshots(intervals, period, t_end):
+    """Snapshot times of a tumbling body's strip: the first contact, the flight, the returns.
+
+    Half a period before the first touch, the touch, the separation, the middle
+    of the first flight, the first return, the end of the last contact and a
+    period after it (clipped to `t_end`); without the flight and the returns
+    when there is one contact only.
+
+    Parameters
+    ----------
+    intervals : sequence of (float, float)
+        The contacts (`TumblingMotion.contact_intervals`), s.
+    period : float
+        Period of the lowest excited mode, s.
+    t_end : float
+        End of the record, s.
+
+    Returns
+    -------
+    ndarray
+        Increasing times, s (at most 7).
+
+    Examples
+    --------
+    >>> tumble_snapshots([(0.0, 0.5), (4.0, 4.1), (6.0, 6.8)], 1.0, 10.0).tolist()
+    [-0.5, 0.0, 0.5, 2.25, 4.0, 6.8, 7.8]
+    """
+    iv = [(float(a), float(b)) for a, b in intervals]
+    if not iv or period <= 0:
+        raise InputError(f"intervals must not be empty and period > 0, got {intervals!r}, "
+                         f"{period!r}")
+    (t0, t1), last = iv[0], iv[-1][1]
+    t = [t0 - 0.5 * period, t0, t1]
+    if len(iv) > 1:
+        t += [0.5 * (t1 + iv[1][0]), iv[1][0], last]
+    t.append(min(last + period, t_end))
+    return np.unique(np.array(t))
+
+
 def _motion(r, variant, out, config, pictures):
     """The motion of one variant (`write_motion`): its summary entry."""
     if r.load is None:
@@ -889,6 +935,7 @@ def _motion(r, variant, out, config, pictures):
     number, freq = lowest_excited_mode(r.basis, r.load, span[1], v0=r.v0, model=r.model)
     linear = ModalMotion(r.basis, r.load, v0=r.v0, model=r.model)
     n_periods = 3.0
+    strip_at = None
     if r.motion is not None:
         # the approach (t < 0) in the linear theory (a uniform translation), then the tumble;
         # the frames run to two periods after the last contact
@@ -898,6 +945,7 @@ def _motion(r, variant, out, config, pictures):
         n = len(r.motion.segments)
         note = (f"floating frame: finite rotation, {n} contact{'s' if n != 1 else ''}, "
                 "each return resolved")
+        strip_at = tumble_snapshots(r.motion.contact_intervals, 1.0 / freq, r.motion.t_end)
     else:
         motion = linear
         note = ("linear theory: rigid rotation linearised" if r.basis.n_rigid > 3 else
@@ -906,7 +954,7 @@ def _motion(r, variant, out, config, pictures):
                         n_periods=n_periods, n_frames=config.motion_frames,
                         fps=config.motion_fps, wall=wall,
                         title=f"{variant} horse", notes=(note, f"{config.wall} wall"),
-                        strip_dir=out / "figures", pictures=pictures)
+                        strip_dir=out / "figures", pictures=pictures, strip_at=strip_at)
     info["mode"] = dict(number=number, freq_hz=freq)
     return info
 
@@ -918,6 +966,14 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     ``figures/<variant>_motion.png``, ``<variant>_motion.mp4`` and
     ``<variant>_motion.pvd`` with ``<variant>_motion/`` (the strip and the
     video only with `figures`).
+
+    As a scene run (`modalsuper.report.output.RunOutput`): every file is
+    written into a hidden staging folder and renamed into place when all are
+    complete; the files of an earlier demo in `out_dir` that this one does not
+    write are removed (only those its ``run.json`` lists, unchanged); the
+    manifest ``run.json`` (files, sizes, SHA-256, the settings, the package
+    version) comes last. An interrupted demo leaves no ``run.json``, no
+    ``summary.json`` and no report.
 
     Parameters
     ----------
@@ -940,6 +996,20 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     # an earlier demo's summary and report mark a complete output: gone until this one is complete
     for name in COMPLETE_MARKERS:
         (out / name).unlink(missing_ok=True)
+    settings = json.dumps(jsonable(asdict(config)), indent=1, sort_keys=True)
+    with RunOutput(out, scene_text=settings, info=dict(command="modalsuper demo")) as run_out:
+        with run_out.tree() as stage:
+            summary = _write_files(runs, stage, config, figures)
+    stale = f", {len(run_out.removed)} stale files removed" if run_out.removed else ""
+    say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "
+        f"report.html{', figures/' if summary['figures'] else ''}, <variant>_motion.pvd"
+        f"{', <variant>_motion.mp4' if figures else ''} and run.json (the manifest: "
+        f"{len(run_out.files)} files{stale})")
+    return summary
+
+
+def _write_files(runs, out, config, figures):
+    """Every file of `write_demo` into the folder `out` (the run's staging tree): the summary."""
     t0 = time.perf_counter()
     # the figures are drawn by worker processes while this process writes the rest
     job, fig_note = _start_figures(runs, out / "figures") if figures else (None, "disabled")
@@ -991,8 +1061,5 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
                                      - summary["timings_s"]["write_vtu"])
     summary = jsonable(summary)
     write_report(summary, tables, out)
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))  # last: complete
-    say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "
-        f"report.html{', figures/' if fig_files else ''}, <variant>_motion.pvd"
-        f"{', <variant>_motion.mp4' if figures else ''}")
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
     return summary
