@@ -191,6 +191,11 @@ def test_inertia_invariants(free):
     Ms = model.M.tocsr()[0::3, 0::3]
     S = y.T @ (Ms @ y)
     assert _rel(inv.inertia(q), np.trace(S) * np.eye(3) - S) < 1e-12
+    # formed once per (basis, model) pair; another model (or basis) gets its own
+    assert inertia_invariants(basis, model) is inv
+    other = FEModel.from_body(model.body, Material(E=2e6, nu=0.3, rho=2000.0))
+    inv2 = inertia_invariants(basis, other)
+    assert inv2 is not inv and _rel(inv2.J0, 2 * J) < 1e-12
 
 
 def test_bad_inputs(free, coupled):

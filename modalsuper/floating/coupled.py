@@ -66,6 +66,7 @@ True
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -134,6 +135,11 @@ class InertiaInvariants:
         return self.B + np.einsum("i,kij->kj", np.asarray(q, dtype=np.float64), self.G)
 
 
+#: basis -> (weakref to model, invariants): formed once per (basis, model) pair (a tumbling
+#: body builds a coupled flight after every contact; the horse's take a second each)
+_MEMO = weakref.WeakKeyDictionary()
+
+
 def inertia_invariants(basis, model) -> InertiaInvariants:
     """The inertia invariants of a free body's reduced floating frame, from M, the nodes and the modes.
 
@@ -164,6 +170,12 @@ def inertia_invariants(basis, model) -> InertiaInvariants:
     for name in ("M", "body", "center_of_mass"):
         if not hasattr(model, name):
             raise InputTypeError(f"model must be an FEModel (with {name}), got {type(model).__name__}")
+    try:
+        hit = _MEMO.get(basis)
+    except TypeError:  # a basis that cannot be weakly referenced: no memo
+        hit = None
+    if hit is not None and hit[0]() is model:
+        return hit[1]
     phi = np.asarray(basis.phi, dtype=np.float64)
     M = model.M.tocsr() if hasattr(model.M, "tocsr") else np.asarray(model.M)
     if phi.shape[0] != M.shape[0]:
@@ -189,7 +201,12 @@ def inertia_invariants(basis, model) -> InertiaInvariants:
                   omega=np.asarray(basis.omega, dtype=np.float64).copy())
     for a in arrays.values():
         a.setflags(write=False)
-    return InertiaInvariants(**arrays)
+    inv = InertiaInvariants(**arrays)
+    try:
+        _MEMO[basis] = (weakref.ref(model), inv)
+    except TypeError:
+        pass
+    return inv
 
 
 def _quaternion(R):
