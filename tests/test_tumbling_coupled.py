@@ -111,6 +111,7 @@ def test_invariants_on_coupled_flights_and_energy_across_contacts(soft, soft_cou
     motion = soft_coupled
     assert len(motion.segments) >= 3, motion.note
     assert all(isinstance(s.floating, CoupledResponse) for s in motion.segments)
+    assert all(s.decoupled is s.floating.decoupled for s in motion.segments)
     e0 = contact.energy_before
     for seg in motion.segments:
         t = np.linspace(seg.t_floating, seg.t_end, 50, endpoint=False)
@@ -258,6 +259,7 @@ def test_floating_decides_per_flight_and_says_why(soft):
     assert "<= omega_rtol = 1" in loose.segments[0].frame_reason
     plain = tumbling_motion(basis, model, _wall(), contact, **kw)
     assert plain.frames == ("floating-decoupled",) and plain.segments[0].frame_reason == ""
+    assert plain.segments[0].decoupled is plain.segments[0].floating
     assert plain.segments[0].t_end == loose.segments[0].t_end
 
 

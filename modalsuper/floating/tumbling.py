@@ -145,6 +145,14 @@ class TumblingSegment:
         return ("floating-coupled" if isinstance(self.floating, CoupledResponse)
                 else "floating-decoupled")
 
+    @property
+    def decoupled(self) -> FloatingResponse:
+        """The flight's decoupled closed form: the flight itself, or the one a coupled flight
+        starts from (same initial state; its `TorqueFreeRotation` gives the regime, the period
+        and the rotation lines of `spectra.rotating`)."""
+        return self.floating.decoupled if isinstance(self.floating, CoupledResponse) \
+            else self.floating
+
 
 @dataclass(frozen=True, eq=False)
 class TumblingMotion:
