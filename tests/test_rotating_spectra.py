@@ -414,3 +414,33 @@ def test_rotating_line_spectrum_checks_its_shapes():
         SR.RotatingLineSpectrum(**{**kw, "amplitude": np.ones((6, 2))})
     with pytest.raises(InputError, match=r"kind must be one of .*got \['wobble'\]"):
         SR.RotatingLineSpectrum(**{**kw, "kind": ("rotation", "wobble")})
+
+
+@pytest.mark.parametrize("offset, kind", [(0.02, "mode"), (1.0, "sideband")])
+def test_a_sideband_within_the_resolution_of_its_mode_labels_the_mode(offset, kind):
+    """Sidebands f_1 +- f_body stronger than the mode line itself: unresolved from f_1 (0.02 Hz
+    at a 0.2 Hz resolution) the peak is mode 1; resolved (1 Hz) they are sidebands."""
+    fs, n = 100.0, 1000
+    t = np.arange(n) / fs
+    f = np.array([10.0 - offset, 10.0, 10.0 + offset])
+    x = (0.6 * np.cos(2 * np.pi * f[0] * t) + 0.1 * np.cos(2 * np.pi * f[1] * t)
+         + 0.6 * np.cos(2 * np.pi * f[2] * t))
+    sigs = Signals(t, np.stack([x, 0 * x, 0 * x])[None], ("a",), np.zeros((1, 3)), "velocity")
+    amp = np.zeros((3, 3))
+    amp[0] = [0.6, 0.1, 0.6]
+    line = SR.RotatingLineSpectrum(
+        freq=f, amplitude=amp, kind=("sideband", "mode", "sideband"), mode=np.array([1, 1, 1]),
+        orders=np.array([[-1, 0], [0, 0], [1, 0]]), quantity="velocity", sensors=("a",),
+        f_body=offset, f_prec=0.0, mode_freq=np.array([10.0]), mode_numbers=np.array([1]),
+        regime="major")
+    basis = type("B", (), {"mode_numbers": np.array([1])})()
+    r = S.identify(sigs, basis, line)["a"]
+    if kind == "mode":
+        assert [lb.kind for lb in r.labels] == ["mode"] and r.matched_modes == [1]
+        assert r.labels[0].text == "f_1" and r.labels[0].line_hz == 10.0
+        assert any("within the resolution" in note for note in r.notes)
+        assert r.shares["energy"]["mode"] == pytest.approx(1.0)
+    else:
+        assert [lb.kind for lb in r.labels] == ["sideband", "mode", "sideband"]
+        assert r.matched_modes == [None, 1, None]
+        assert not any("within the resolution" in note for note in r.notes)

@@ -366,6 +366,7 @@ def _identify_rotating(signals, line, *, window, nfft, detrend, prominence, rel_
     A = np.sqrt((A**2).sum(axis=1))
     is_mode = np.array([k == "mode" for k in line.kind], dtype=bool)
     modes = np.asarray(line.mode, dtype=np.int64)
+    fk_of = {int(k): float(f) for k, f in zip(line.mode_numbers, line.mode_freq)}
     in_band = (f_show >= lo) & (f_show <= hi) & (f_show > 0)
 
     def plabel(j):
@@ -386,6 +387,18 @@ def _identify_rotating(signals, line, *, window, nfft, detrend, prominence, rel_
             near = able[np.abs(f_show[able] - p) <= res]
             chosen.append(int(near[np.argmax(amp_line[i, near])]) if near.size else -1)
         labels = [plabel(j) if j >= 0 else _UNEXPLAINED for j in chosen]
+        # a sideband within the resolution of its own mode is that mode's vibration, seen
+        # through a rotation too slow to split it: the peak is the mode
+        unresolved = []
+        for m, (p, j) in enumerate(zip(pk.freq, chosen)):
+            if j >= 0 and line.kind[j] == "sideband" and modes[j] in fk_of:
+                fk = fk_of[int(modes[j])]
+                if abs(line.freq[j] - fk) <= res:
+                    shown = alias_frequency(np.array([fk]), fs)[0] if fk > 0.5 * fs else fk
+                    labels[m] = PeakLabel("mode", int(modes[j]), (0, 0), float(shown),
+                                          f"f_{int(modes[j])}")
+                    unresolved.append(f"{p:.4g} Hz (f_{int(modes[j])}, strongest line "
+                                      f"{texts[j]})")
         pr = precision_recall(pk.freq, f_show[pred], res)
         pm = pred & is_mode
         match = match_peaks(pk.freq, f_show[is_mode & in_band], modes[is_mode & in_band], res,
@@ -399,6 +412,10 @@ def _identify_rotating(signals, line, *, window, nfft, detrend, prominence, rel_
         for p, j in zip(pk.freq, chosen):
             if j >= 0 and line.freq[j] > 0.5 * fs:
                 notes.append(f"peak at {p:.4g} Hz is {texts[j]} ({line.freq[j]:.4g} Hz) aliased")
+        if unresolved:
+            notes.append(f"peaks whose rotation sidebands lie within the resolution "
+                         f"{res:.3g} Hz of their mode, labelled as the mode: "
+                         + ", ".join(unresolved))
         rotating = [(p, lb) for p, lb in zip(pk.freq, labels) if lb.kind in ("rotation",
                                                                             "sideband")]
         if rotating:
