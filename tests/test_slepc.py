@@ -229,6 +229,21 @@ def test_in_process_solve_is_cached_like_the_serial_basis(serial_box, tmp_path):
     again = get_basis(spec, n_modes=N_MODES, solver="slepc", cache_dir=tmp_path)
     assert again.info["cache_hit"] is True
     np.testing.assert_array_equal(again.phi, b.phi)
+    # the table without the model, from the effective masses of the distributed solve: for a
+    # free body they are zero to rounding (elastic modes are M-orthogonal to the rigid motions),
+    # so this checks the table's rows and their selection, not the effective-mass values
+    got, ref_table = again.table(), b.table(model)
+    np.testing.assert_array_equal(got["mode"], ref_table["mode"])
+    np.testing.assert_array_equal(got["freq_hz"], ref_table["freq_hz"])
+    assert all(np.abs(got[d]).max() < 1e-12 for d in ("x", "y", "z", "rx", "ry", "rz"))
+    sub = again.band(float(again.freq[3]), float(again.freq[7]))
+    np.testing.assert_array_equal(sub.table()["mode"], np.arange(4, 9))
+
+
+def test_table_without_model_needs_stored_effective_masses(serial_box):
+    _, ref = serial_box
+    with pytest.raises(InputError, match=r"table\(\) needs the model"):
+        ref.table()
 
 
 # -- [modes] solver in a scene ------------------------------------------------------------------

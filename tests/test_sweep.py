@@ -196,3 +196,27 @@ def test_wall_sweep_on_a_local_cluster_matches_single_runs(folder, tmp_path, mon
                 np.testing.assert_array_equal(a[k], b[k], err_msg=k)
             else:
                 assert a[k] == b[k], k
+
+
+def test_without_dask_the_sweep_says_how_to_install(folder, tmp_path, monkeypatch, capsys):
+    import sys
+
+    from modalsuper.cli.main import main
+
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)     # import fails as if absent
+    with pytest.raises(sw.DaskUnavailableError, match=r'pip install "modalsuper\[distributed\]"'):
+        sw.run_sweep(folder / "wall.toml", ["load.speed=0.1"], tmp_path / "o")
+    rc = main(["sweep", str(folder / "wall.toml"), "--set", "load.speed=0.1", "--out",
+               str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "modalsuper[distributed]" in err[0]
+    assert not (tmp_path / "o").exists()                   # refused before anything is written
+
+
+def test_bad_sweep_arguments_are_refused_before_any_run(folder, tmp_path):
+    pytest.importorskip("dask.distributed", reason="the sweep needs the 'distributed' extra")
+    with pytest.raises(InputError, match="n_workers must be a positive integer, got 0"):
+        sw.run_sweep(folder / "wall.toml", ["load.speed=0.1"], tmp_path / "o", n_workers=0)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(InputError, match="is a file, not a folder"):
+        sw.run_sweep(folder / "wall.toml", ["load.speed=0.1"], tmp_path / "file")

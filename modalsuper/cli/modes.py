@@ -180,9 +180,7 @@ def run(args) -> int:
         timings["modes"] = time.perf_counter() - t0
         if basis is None:                              # MPI ranks other than 0: done
             return 0
-        t0 = time.perf_counter()                       # rank 0: the model for the table
-        model = FEModel.from_body(body, material)
-        timings["assemble"] = time.perf_counter() - t0
+        model = None                   # the table from the solve's effective masses
     else:
         t0 = time.perf_counter()
         model = FEModel.from_body(body, material, constraint=constraint)
@@ -194,7 +192,7 @@ def run(args) -> int:
     table = basis.table(model)
     if not args.quiet:
         print(format_table(table, basis.n_rigid, basis.rigid_labels))
-        print(f"n_dofs {model.n_dofs}  solver {basis.info['solver']}  "
+        print(f"n_dofs {basis.info['n_dofs']}  solver {basis.info['solver']}  "
               f"cache {'hit' if basis.info.get('cache_hit') else 'miss'}  "
               + "  ".join(f"{k} {v:.2f}s" for k, v in timings.items()))
     if args.vtu is not None:
@@ -207,7 +205,7 @@ def run(args) -> int:
             "freq_hz": [float(f) for f in basis.freq],
             "mode_numbers": [int(k) for k in basis.mode_numbers],
             "effective_mass": {d: [float(v) for v in table[d]] for d in cols},
-            "n_dofs": int(model.n_dofs),
+            "n_dofs": int(basis.info["n_dofs"]),
             "solver": basis.info["solver"],
             "cache_hit": bool(basis.info.get("cache_hit")),
             "timings_s": {**timings, **{"solve_" + k: v for k, v in basis.info["timings_s"].items()}},

@@ -537,13 +537,26 @@ class ModalBasis:
         return replace(self, omega=self.omega[sel], phi=self.phi[:, sel],
                        mode_numbers=self.mode_numbers[sel])
 
-    def table(self, model):
+    def table(self, model=None):
         """Frequency table like the paper's Table 2 (a structured array).
 
         Fields: ``mode`` (from 1), ``freq_hz``, effective-mass fractions
         ``x, y, z, rx, ry, rz`` and their cumulative sums ``cum_x`` ...
+
+        Parameters
+        ----------
+        model : FEModel, optional
+            The model of the basis; without it the effective masses a SLEPc
+            solve stored (``info["effective_mass"]``, computed on the
+            distributed matrices) are used.
         """
-        eff = effective_mass(model, self.phi)
+        if model is not None:
+            eff = effective_mass(model, self.phi)
+        elif "effective_mass" in self.info:
+            eff = np.asarray(self.info["effective_mass"], dtype=np.float64)
+            eff = eff[np.asarray(self.mode_numbers) - 1]       # rows by mode number, from 1
+        else:
+            raise InputError("table() needs the model (the basis holds no effective masses)")
         cum = np.cumsum(eff, axis=0)
         dt = [("mode", int), ("freq_hz", float)] + [(d, float) for d in DIRECTIONS] + [
             ("cum_" + d, float) for d in DIRECTIONS]

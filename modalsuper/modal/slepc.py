@@ -337,14 +337,19 @@ def _assemble(PETSc, comm, body, materials, index, assembler, nodes, say):
 
 
 def _rigid_local(dist, M, points_loc):
-    """H0 on this rank's rows: the six rigid motions about the centre of mass, M-orthonormal."""
+    """H0 on this rank's rows, M-orthonormal, and the unit rigid motions it came from.
+
+    Returns ``(q0, R)``: R the six rigid motions about the centre of mass (as
+    `FEModel.rigid_modes`, not normalised), q0 their M-orthonormal basis.
+    """
     n_loc = dist.n_loc
     e = np.zeros(n_loc)
     e[0::3] = 1.0
     Me = dist.mult(M, e[:, None])[:, 0]
     m = dist.mpi.allreduce(float(e @ Me))
     c = np.array([dist.mpi.allreduce(float(Me[0::3] @ points_loc[:, k])) for k in range(3)]) / m
-    return dist.m_orthonormalize(_rigid_fields(points_loc, c), M)
+    R = _rigid_fields(points_loc, c)
+    return dist.m_orthonormalize(R, M), R
 
 
 def _rigid_fields(points, c):
@@ -406,7 +411,9 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     ModalBasis or None
         On rank 0 the basis (``phi`` and ``phi0`` over all DOFs, as the
         serial path returns it; ``info["ranks"]`` has each rank's DOFs, cells,
-        timings and peak memory); None on the other ranks.
+        timings and peak memory, ``info["effective_mass"]`` the effective-mass
+        fractions of every mode, shape (n_modes, 6), so that
+        `ModalBasis.table` needs no model); None on the other ranks.
 
     Raises
     ------
@@ -458,7 +465,7 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     points_loc = np.asarray(body.points[lo:hi])
 
     t0 = time.perf_counter()
-    q0 = _rigid_local(dist, M, points_loc)
+    q0, R = _rigid_local(dist, M, points_loc)
     Mq0 = dist.mult(M, q0)
     # the null-space check and the eigenvalue scale of the serial path
     Kq0 = dist.mult(K, q0)
@@ -559,6 +566,9 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     w2, Q = np.linalg.eigh(0.5 * (Kr + Kr.T))
     V = V @ Q
     omega = np.sqrt(np.maximum(w2, 0.0))
+    # effective masses (`modalsuper.modal.basis.effective_mass`), here where M is distributed
+    MR = dist.mult(M, R)
+    eff = dist.gram(V, MR) ** 2 / np.diag(dist.gram(R, MR))
     timings["orthogonalize"] = time.perf_counter() - t0
     for A in (K, M):
         A.destroy()
@@ -580,7 +590,7 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     info = {"solver": f"SLEPc Krylov-Schur shift-invert + MUMPS Cholesky ({size} MPI rank"
                       f"{'s' if size > 1 else ''})",
             "sigma": float(sigma), "tol_eig": float(tol_eig), "slepc": eps_info,
-            "n_ranks": size, "ranks": ranks,
+            "n_ranks": size, "ranks": ranks, "effective_mass": eff.tolist(),
             "timings_s": {k: max(r["timings_s"][k] for r in ranks) for k in timings},
             "n_dofs": int(n_dofs), "n_q": int(n_dofs)}
     log.info("modal basis: %d elastic modes up to %.4g Hz, %s", omega.size,
