@@ -29,7 +29,7 @@ integrated solution itself, window by window ahead of the search
 (`CoupledRigidMotion.envelope`: |Omega|, |Omega'| and the modal amplitudes
 sampled at every step and between, times `RETURN_BOUND_SAFETY`); each window is
 a quarter of the time already searched, at least `_WINDOW_PERIODS` periods of
-the lowest mode, so the integration runs at most a quarter past the return.
+the fastest kept mode, so the integration runs at most a quarter past the return.
 
 The search starts once the smallest gap exceeds ``RETURN_GAP_RTOL * size``
 after t_start (the lift-off; the contact solver resolves the re-contacts of
@@ -78,7 +78,8 @@ __all__ = ["WallReturn", "wall_return"]
 #: apart: the factor covers what a sample can miss many times over.
 RETURN_BOUND_SAFETY = 1.5
 
-#: The first bound window of a coupled flight, in periods of its lowest elastic mode.
+#: The first bound window of a coupled flight, in periods of its fastest kept mode (the
+#: integration's own time scale: a flight that returns at once integrates little past it).
 _WINDOW_PERIODS = 2.0
 
 
@@ -208,8 +209,8 @@ class _CoupledGaps(_Gaps):
         self.w = fr.omega
         self._node_norm = np.linalg.norm(self.Phi, axis=1)  # (n_b, N)
         self._r_norm = np.linalg.norm(self.r, axis=1)
-        w1 = float(self.w[self.w > 0].min()) if np.any(self.w > 0) else 1.0
-        self._window = _WINDOW_PERIODS * 2.0 * np.pi / w1
+        w_max = float(self.w.max()) if np.any(self.w > 0) else 1.0
+        self._window = _WINDOW_PERIODS * 2.0 * np.pi / w_max
         self.count = 0
         self.valid_until = -np.inf
         self.refresh(fr.t_start)
