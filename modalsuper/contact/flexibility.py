@@ -22,7 +22,10 @@ coordinates q (``u = T q``). `residual_flexibility` subtracts the kept modes.
 ``G_c`` depends only on the model and the contact directions, not on the
 basis: with ``cache=True`` it is stored under ``<cache>/contact/<key>.npy``
 (the key hashes the mesh, the materials, the constraint and B), so a second
-collision of the same body with the same wall does no factorisation.
+collision of the same body with the same wall does no factorisation. In
+memory, the factorisation of K is kept per model (`_MEMO_SIZE` models, dropped
+with the model): a tumbling body's contacts, each with its own normal and
+candidates, then cost one solve per candidate, not a factorisation each.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 import logging
+import weakref
 
 from .. import tolerances as tol
 from ..cache import atomic_path, cache_dir as _cache_root, content_hash
@@ -103,10 +107,23 @@ def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir=None) 
     return Gc
 
 
-def _compute(model, B, backend):
+#: Factorisations kept in memory, per model (`_prepared`): a tumbling body's contacts differ
+#: in normal and candidates, not in K.
+_MEMO_SIZE = 2
+_MEMO = {}
+
+
+def _prepared(model, backend):
+    """The pinned factorisation of K and the H0 pieces of `model`, memoised in memory.
+
+    Keyed by the model object (dropped when it is garbage-collected) and the
+    backend; at most `_MEMO_SIZE` models are kept.
+    """
+    key = (id(model), backend)
+    hit = _MEMO.get(key)
+    if hit is not None and hit[0]() is model:
+        return hit[1]
     K, M = model.reduced()
-    Br_sp = (model.T.T @ B).tocsc() if model.T is not None else B
-    Br = Br_sp.toarray()
     R0 = np.asarray(model.rigid_modes_reduced(), dtype=np.float64)
     n_q, n_r = R0.shape
     # M-orthonormal H0 in q
@@ -118,9 +135,20 @@ def _compute(model, B, backend):
     pinned = np.sort(piv[:n_r])
     free = np.setdiff1d(np.arange(n_q), pinned)
     Mphi0 = np.asarray(M @ phi0)
+    fac = factorize_spd(K[free][:, free].tocsc(), backend=backend)
+    prep = (n_q, phi0, free, Mphi0, fac)
+    while len(_MEMO) >= _MEMO_SIZE:
+        _MEMO.pop(next(iter(_MEMO)))
+    _MEMO[key] = (weakref.ref(model), prep)
+    weakref.finalize(model, _MEMO.pop, key, None)
+    return prep
+
+
+def _compute(model, B, backend):
+    n_q, phi0, free, Mphi0, fac = _prepared(model, backend)
+    Br_sp = (model.T.T @ B).tocsc() if model.T is not None else B
+    Br = Br_sp.toarray()
     F = Br - Mphi0 @ (phi0.T @ Br)          # balanced: no reactions at the pins
-    Kff = K[free][:, free].tocsc()
-    fac = factorize_spd(Kff, backend=backend)
     X = np.zeros((n_q, Br.shape[1]))
     X[free] = fac.solve(np.ascontiguousarray(F[free]))
     X -= phi0 @ (Mphi0.T @ X)               # M-orthogonal to H0
@@ -128,7 +156,7 @@ def _compute(model, B, backend):
     return 0.5 * (Gc + Gc.T)
 
 
-def residual_flexibility(Gc, Wc_el, omega) -> np.ndarray:
+def residual_flexibility(Gc, Wc_el, omega, *, return_max=False):
     """``Gc - Wc_el diag(omega^-2) Wc_el^T``, checked PSD and cleaned of rounding.
 
     Parameters
@@ -139,11 +167,14 @@ def residual_flexibility(Gc, Wc_el, omega) -> np.ndarray:
         The kept elastic modes at the contact directions (``B^T phi``).
     omega : ndarray, shape (N,)
         Their circular frequencies, rad/s (> 0).
+    return_max : bool, optional
+        Also return the largest eigenvalue of the result (m/N), known from
+        its eigen-decomposition.
 
     Returns
     -------
     ndarray, shape (n_c, n_c)
-        Symmetric PSD, m/N.
+        Symmetric PSD, m/N (with `return_max`: ``(R, largest eigenvalue)``).
 
     Raises
     ------
@@ -153,11 +184,14 @@ def residual_flexibility(Gc, Wc_el, omega) -> np.ndarray:
     R = Gc - (Wc_el / omega**2) @ Wc_el.T
     R = 0.5 * (R + R.T)
     lam, V = np.linalg.eigh(R)
-    scale = max(float(np.abs(np.linalg.eigvalsh(Gc)).max()), 1e-300)
-    if lam.min() < -tol.RESIDUAL_PSD_RTOL * scale:
+    scale = max(float(np.abs(np.linalg.eigvalsh(Gc)).max()) if Gc.size else 0.0, 1e-300)
+    if lam.size and lam.min() < -tol.RESIDUAL_PSD_RTOL * scale:
         raise ResidualFlexibilityError(
             f"the residual flexibility has an eigenvalue {lam.min():.3e} m/N, below "
             f"-{tol.RESIDUAL_PSD_RTOL:g} of the flexibility's largest {scale:.3e} m/N: the "
             "modes do not belong to this model (or are not M-orthonormal)")
     lam = np.maximum(lam, 0.0)
-    return (V * lam) @ V.T
+    R = (V * lam) @ V.T
+    if return_max:
+        return R, float(lam.max()) if lam.size else 0.0
+    return R

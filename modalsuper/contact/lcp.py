@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.lapack import dpotrs as _potrs
 from scipy.optimize import nnls
 
 from .. import tolerances as tol
@@ -60,14 +61,22 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
     >>> lam.round(12).tolist(), active.tolist()
     ([0.5, 0.0], [True, False])
     """
+    lam, active, it, _ = _solve(D, b, active, max_iter, factors)
+    return lam, active, it
+
+
+def _solve(D, b, active, max_iter, factors):
+    """`solve_lcp`, also returning ``w = b + D lam`` (the contact stepping needs it)."""
     b = np.asarray(b, dtype=np.float64)
     n = b.size
     max_iter = tol.LCP_MAX_ITER if max_iter is None else int(max_iter)
     A = (b < 0) if active is None else np.array(active, dtype=bool, copy=True)
     scale_w = float(np.abs(b).max()) if n else 0.0
     if scale_w == 0.0:
-        return np.zeros(n), np.zeros(n, dtype=bool), 0
+        return np.zeros(n), np.zeros(n, dtype=bool), 0, b.copy()
     eps_w = tol.LCP_RTOL * scale_w
+    if not A.any() and b.min() >= -eps_w:   # nothing active, nothing infeasible: lam = 0
+        return np.zeros(n), np.zeros(n, dtype=bool), 1, b.copy()
     best, backups = n + 1, 3
     for it in range(1, max_iter + 1):
         lam = np.zeros(n)
@@ -75,24 +84,31 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
             idx = np.flatnonzero(A)
             key = A.tobytes() if factors is not None else None
             try:
-                fac = factors.get(key) if factors is not None else None
-                if fac is None:
-                    fac = sla.cho_factor(D[np.ix_(idx, idx)], check_finite=False)
+                hit = factors.get(key) if factors is not None else None
+                if hit is None:
+                    # the active block's Cholesky factor and D's active columns, for w
+                    hit = (sla.cho_factor(D[np.ix_(idx, idx)], lower=True, check_finite=False)[0],
+                           np.ascontiguousarray(D[:, idx]))
                     if factors is not None:
                         if len(factors) >= tol.LCP_FACTOR_CACHE:
                             factors.clear()
-                        factors[key] = fac
-                lam[idx] = sla.cho_solve(fac, -b[idx], check_finite=False)
+                        factors[key] = hit
+                x, info = _potrs(hit[0], -b[idx], lower=1)
+                if info != 0 or not np.all(np.isfinite(x)):
+                    raise sla.LinAlgError(f"potrs info {info}")
+                lam[idx] = x
             except (sla.LinAlgError, ValueError):
                 break
-        w = b + D @ lam
+            w = b + hit[1] @ lam[idx]
+        else:
+            w = b.copy()
         eps_l = tol.LCP_RTOL * max(float(np.abs(lam).max()), 1e-300)
         bad = (A & (lam < -eps_l)) | (~A & (w < -eps_w))
         n_bad = int(bad.sum())
         if n_bad == 0:
             lam[~A] = 0.0
             np.maximum(lam, 0.0, out=lam)
-            return lam, lam > 0, it
+            return lam, lam > 0, it, w
         if n_bad < best:
             best, backups = n_bad, 3
             A ^= bad
@@ -103,7 +119,7 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
             j = int(np.flatnonzero(bad)[-1])
             A[j] = not A[j]
     lam = _nnls(D, b)
-    return lam, lam > 0, -1
+    return lam, lam > 0, -1, b + D @ lam
 
 
 def _nnls(D, b):

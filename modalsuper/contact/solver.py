@@ -44,12 +44,23 @@ by the modal amplitudes, then sampling and bisection where the bound does
 not exclude contact) over the requested record, and every further episode is
 solved the same way. Boundary nodes outside the candidates that penetrate
 during a contact widen the candidate set and the solve starts again.
+
+Cost of repeated contacts (a tumbling body, `floating.tumbling`, calls this
+up to 50 times with other normals and starts): the candidates of a general
+start are the nodes whose own free motion may reach the wall (not every node
+within the fastest node's reach: the horse's 956 became 67); the stability
+number is that of an (n_rigid + N)-square matrix from one Cholesky factor of
+D, not a dense generalised eigen-solve of the candidates' size; the
+factorisation of K (`contact_flexibility`), the boundary nodes and the rigid
+kinematics are kept in memory per model; dense algebra runs on one BLAS
+thread. None of it changes a result beyond rounding.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+import weakref
 
 import numpy as np
 import scipy.linalg as sla
@@ -61,7 +72,7 @@ from ..loads import ForceHistories
 from ..validation import real_number
 from ..response import _kernels as kern
 from .flexibility import contact_flexibility, residual_flexibility
-from .lcp import solve_lcp
+from .lcp import _solve as _lcp
 from .result import ContactResult, Episode
 from .wall import RigidWall, contact_time_estimate
 
@@ -104,12 +115,27 @@ def _normal_rows(Phi, nodes, normal):
     return sum(normal[k] * Phi[3 * nodes + k] for k in range(3))
 
 
+class _RowsOf:
+    """``normal . Phi`` at nodes, taken from the rows already formed for the boundary nodes."""
+
+    def __init__(self, nb, W_nb, Phi, normal, n_points):
+        self.pos = np.full(n_points, -1, dtype=np.int64)
+        self.pos[nb] = np.arange(nb.size)
+        self.W_nb, self.Phi, self.normal = W_nb, Phi, normal
+
+    def __call__(self, nodes):
+        p = self.pos[np.asarray(nodes, dtype=np.int64)]
+        if np.all(p >= 0):
+            return self.W_nb[p]
+        return _normal_rows(self.Phi, nodes, self.normal)
+
+
 class _Rigid:
     """Rigid kinematics from H0 coordinates: centre-of-mass velocity, angular velocity, energies."""
 
     def __init__(self, model, phi0):
-        T6 = model.rigid_modes()
-        MT6 = model.M @ T6
+        MT6 = _memo(model, "M T6", lambda m: m.M @ m.rigid_modes())
+        T6 = _memo(model, "T6", lambda m: m.rigid_modes())
         self.I6 = T6.T @ MT6
         self.G6 = MT6.T @ phi0
         self.m = model.total_mass
@@ -200,6 +226,14 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         t_end = float(t_end)
         if not (np.isfinite(t_end) and t_end > 0):
             raise InputError(f"t_end must be a finite time > 0 in s, got {t_end!r}")
+    with _one_blas_thread():   # blocks of a few hundred: threads cost more than they give
+        return _solve_contact(basis, wall, model, t_end, backend, max_steps, cache, cache_dir,
+                              q_init, qd_init, offset)
+
+
+def _solve_contact(basis, wall, model, t_end, backend, max_steps, cache, cache_dir, q_init,
+                   qd_init, offset):
+    n_dofs = model.n_dofs
     timings = {}
     t0 = time.perf_counter()
     normal = np.asarray(wall.normal)
@@ -210,7 +244,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     n_r = basis.phi0.shape[1]
     omega_all = np.concatenate([np.zeros(n_r), basis.omega])
     body = model.body
-    nb = boundary_nodes(body.cells)
+    nb = _boundary(body)
     if (q_init is None) != (qd_init is None):
         raise InputError("solve_contact: give both q_init and qd_init (a general start) or "
                          "neither (the approach at -wall.speed * wall.normal)")
@@ -235,7 +269,9 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     rigid = _Rigid(model, basis.phi0)
     d = wall.plane_offset(body, nb) if offset is None else real_number("offset", offset,
                                                                           unit="m")
-    g_nb = body.points[nb] @ normal - d + _normal_rows(Phi, nb, normal) @ q_init
+    W_nb = _normal_rows(Phi, nb, normal)
+    rows = _RowsOf(nb, W_nb, Phi, normal, body.n_points)
+    g_nb = body.points[nb] @ normal - d + W_nb @ q_init
     band = nb[g_nb <= max(wall.gap, g_nb.min()) + 20.0 * reach]
     # a general start may begin inside the wall (a tumbling body's hand-over from the floating
     # frame allows the O(theta^2 r) difference of the linear theory): that penetration is kept,
@@ -249,14 +285,16 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     if offset is None or not (isinstance(wall.candidates, str) and wall.candidates == "auto"):
         nodes = wall.candidate_nodes(model, reach, nb)
     else:
-        nodes = nb[g_nb <= max(g_nb.min(), 0.0) + reach]
+        nodes = _reaching_nodes(nb, g_nb + lift[nb], W_nb, q_init, qd_init, omega_all, n_r,
+                                3.0 * t_est)
     timings["setup"] = time.perf_counter() - t0
     flex = dict(backend=backend, cache=cache, cache_dir=cache_dir)
     step_scale = 1.0
     for refine in range(tol.CONTACT_WORK_REFINE + 1):
         for widen in range(MAX_WIDEN + 1):
             out = _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d,
-                         lift, t_est, horizon, rigid, flex, max_steps, timings, notes, step_scale)
+                         lift, t_est, horizon, rigid, flex, max_steps, timings, notes, step_scale,
+                         rows)
             extra = out.pop("penetrating")
             if extra.size == 0:
                 break
@@ -294,6 +332,65 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         residual_size=out["r_size"], residual_flexibility=out["R"], energy_history=out["energy"], info=info)
 
 
+def _reaching_nodes(nb, g, W, q, v, omega, n_r, T):
+    """Boundary nodes whose free motion from (q, v) may reach the wall within T.
+
+    First a bound: a node's gap over [0, T] is at least its rigid part at the
+    start plus ``min(s, 0) T`` (s its rigid normal speed) minus twice its
+    vibration amplitude ``sum |W_ij| sqrt(q_j^2 + (v_j / omega_j)^2)``. The
+    nodes it does not exclude are sampled (free motion, 20 samples per period
+    of the fastest mode) and kept where the gap may dip to the wall between
+    samples (their speed bound times half the sample spacing). For the
+    approach from rest (every node at the same speed) this is the uniform reach
+    ``speed * T``; for a tumbling body it leaves out the parts that move along
+    the wall or away from it. A node the contact itself brings to the wall
+    widens the set (`solve_contact`).
+    """
+    el = omega > 0
+    amp = np.hypot(q[el], v[el] / omega[el])
+    e = np.abs(W[:, el]) @ amp
+    s = W[:, :n_r] @ v[:n_r]
+    level = max(float(g.min()), 0.0)
+    lb = g - W[:, el] @ q[el] + np.minimum(s, 0.0) * T - 2.0 * e
+    maybe = np.flatnonzero(lb <= level)
+    f_top = float(omega.max()) / (2 * np.pi) if el.any() else 0.0
+    n_s = int(np.ceil(20.0 * f_top * T)) + 2 if f_top > 0 else 2
+    ts = np.linspace(0.0, T, n_s)
+    gs = _gaps(q, v, omega, ts, W[maybe], g[maybe] - W[maybe] @ q)
+    speed = np.abs(s[maybe]) + np.abs(W[maybe][:, el]) @ (amp * omega[el])
+    dip = 0.5 * (gs[:, 1:] + gs[:, :-1]).min(axis=1) - 0.5 * speed * (ts[1] - ts[0])
+    keep = np.zeros(nb.size, dtype=bool)
+    keep[maybe[dip <= level]] = True
+    keep[np.argmin(g)] = True
+    return nb[keep]
+
+
+#: What a body or model keeps for its next contact (`_memo`): by object id, dropped with it.
+_MEMO = {}
+
+
+def _memo(obj, what, compute):
+    """``compute(obj)``, memoised in memory per object (a tumbling body meets the wall again
+    and again: its boundary nodes and rigid kinematics do not change)."""
+    key = (id(obj), what)
+    hit = _MEMO.get(key)
+    if hit is not None and hit[0]() is obj:
+        return hit[1]
+    value = compute(obj)
+    _MEMO[key] = (weakref.ref(obj), value)
+    weakref.finalize(obj, _MEMO.pop, key, None)
+    return value
+
+
+def _boundary(body):
+    """`boundary_nodes` of `body` (read-only), memoised."""
+    def compute(b):
+        nb = boundary_nodes(b.cells)
+        nb.setflags(write=False)
+        return nb
+    return _memo(body, "boundary", compute)
+
+
 def _energy_after(basis, load, out, q_init, qd_init, omega_all):
     """Total energy after the last separation: every mode of the basis driven by the force, J."""
     from ..response.modal import modal_response
@@ -305,29 +402,41 @@ def _energy_after(basis, load, out, q_init, qd_init, omega_all):
 
 
 def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale=1.0):
-    """Step h, dynamic elastic modes N, residual R, D and the stability number."""
+    """Step h, dynamic elastic modes N, residual R, D, the step coefficients, the stability
+    number and the largest eigenvalue of R.
+
+    The stability number, the spectral radius of ``D^-1 Wd diag(alpha) Wd^T``,
+    is that of the small matrix ``diag(alpha) Wd^T D^-1 Wd`` (the same non-zero
+    eigenvalues; n_rigid + N instead of the candidates), from one Cholesky
+    factorisation of D, which also proves D positive definite.
+    """
     h = wall.dt if wall.dt is not None else step_scale * t_est / tol.CONTACT_STEPS_PER_ESTIMATE
     omega_el = omega_all[n_r:]
+    residuals = {}
     for _ in range(12):
         if wall.n_modes_contact is not None:
             N = min(wall.n_modes_contact, omega_el.size)
         else:
             N = int(np.count_nonzero(omega_el * h <= tol.CONTACT_OMEGA_H_MAX))
-        R = residual_flexibility(Gc, Wc[:, n_r:n_r + N], omega_el[:N])
+        if N not in residuals:
+            residuals[N] = residual_flexibility(Gc, Wc[:, n_r:n_r + N], omega_el[:N],
+                                                return_max=True)
+        R, r_max = residuals[N]
         dyn = np.arange(n_r + N)
         C = _step_coefficients(omega_all[dyn], h)
         Wd = Wc[:, dyn]
         D = (Wd * C[4]) @ Wd.T + R
-        E = (Wd * C[3]) @ Wd.T
         D = 0.5 * (D + D.T)
         try:
-            ev = sla.eigh(0.5 * (E + E.T), D, eigvals_only=True)
+            cf = sla.cho_factor(D, lower=True, check_finite=False)
         except sla.LinAlgError as exc:
             raise ContactError(f"the contact matrix D is not positive definite ({exc}); "
                                "the candidates may include nodes the modes cannot move") from None
+        S = Wd.T @ sla.cho_solve(cf, Wd, check_finite=False)
+        ev = np.linalg.eigvals(C[3][:, None] * S) if S.size else np.zeros(1)
         rho = float(np.abs(ev).max())
         if rho <= tol.CONTACT_STABILITY_LIMIT:
-            return h, N, R, D, C, rho
+            return h, N, R, D, C, rho, r_max
         if wall.dt is not None:
             raise ContactError(f"the contact step dt={wall.dt!r} s is unstable: stability number "
                                f"{rho:.3g} > {tol.CONTACT_STABILITY_LIMIT} (N = {N} dynamic "
@@ -361,7 +470,7 @@ def _modal_state(name, x, n):
 
 
 def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init, d, lift, t_est,
-           horizon, rigid, flex, max_steps, timings, notes, step_scale=1.0):
+           horizon, rigid, flex, max_steps, timings, notes, step_scale=1.0, rows=None):
     normal = np.asarray(wall.normal)
     t0 = time.perf_counter()
     B = _dof_rows(nodes, normal, model.n_dofs)
@@ -369,14 +478,18 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     timings["residual_flexibility"] = timings.get("residual_flexibility", 0.0) + \
         time.perf_counter() - t0
     t1 = time.perf_counter()
-    Wc = _normal_rows(Phi, nodes, normal)
+    if rows is None:
+        rows = _RowsOf(np.zeros(0, dtype=np.int64), np.zeros((0, Phi.shape[1])), Phi, normal,
+                       model.body.n_points)
+    Wc = rows(nodes)
     g0c = model.body.points[nodes] @ normal - d + lift[nodes]
-    h, N, R, D, C, rho = _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale)
+    h, N, R, D, C, rho, r_max = _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale)
     n_dyn = n_r + N
     Wd = Wc[:, :n_dyn]
     Wn = Wc[:, n_dyn:]                   # quasi-static modes: their free motion is known
     other = np.setdiff1d(band, nodes)
-    Wo = _normal_rows(Phi, other, normal)
+    Wo = rows(other)
+    W_band = rows(band)
     g0o = model.body.points[other] @ normal - d + lift[other]
     # mid-step weights of f_k and f_{k+1}: q(h/2) = c q + A0 v + f_k (A1 - A2/h) + f_{k+1} A2/h
     a = [kern.trig(float(w), 0.5 * h, 0.0, 0.0) for w in omega_all[:n_dyn]]
@@ -398,7 +511,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
         n_steps = 0
         while True:
             t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d - lift[band],
-                                  Phi, omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
+                                  W_band, omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
             if t_touch is None:
                 break
             theta = float(np.linalg.norm(_rotation_angle(q[:n_r] + (t_touch - t) * v[:n_r], rigid)))
@@ -429,11 +542,11 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
                 b = g0c + Wd @ qf
                 if moving_qs:
                     b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
-                lam_new, active, _ = solve_lcp(D, b, active, factors=factors)
+                lam_new, active, _, w = _lcp(D, b, active, None, factors)
                 fk1 = Wd.T @ lam_new
                 qd_ = qf + C[4] * fk1
                 vd_ = vf + C[6] * fk1
-                pen = max(pen, float(-(b + D @ lam_new).min()))
+                pen = max(pen, float(-w.min()))
                 Qs.append(qd_)
                 Vs.append(vd_)
                 Ls.append(lam_new)
@@ -480,7 +593,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     energy = {k: np.array([e[i] for e in E_hist]) for i, k in
               enumerate(("t", "rigid_translation", "rigid_rotation", "elastic"))} if E_hist else {}
     return dict(t=tt, force=ff, episodes=episodes, pen=pen, pen_mid=pen_mid, rho=rho, h=h, N=N,
-                r_size=float(np.linalg.eigvalsh(R).max()) if R.size else 0.0, R=R, energy=energy,
+                r_size=r_max, R=R, energy=energy,
                 penetrating=penetrating, backend=flex["backend"])
 
 
@@ -547,7 +660,7 @@ def _episodes(t, f, qd_r_after, rigid, h):
     return [Episode(a, b, J, pk, vc.copy(), w.copy()) for a, b, J, pk in out]
 
 
-def _next_touch(q, v, t, horizon, points, band, normal, d, Phi, omega, *, slack):
+def _next_touch(q, v, t, horizon, points, band, normal, d, W, omega, *, slack):
     """First time in (t, horizon] at which a boundary node of `band` reaches the wall, or None.
 
     Free motion from (q, v) at t. A node is excluded on an interval when the
@@ -557,7 +670,6 @@ def _next_touch(q, v, t, horizon, points, band, normal, d, Phi, omega, *, slack)
     """
     if t >= horizon:
         return None
-    W = _normal_rows(Phi, band, normal)
     g0 = points[band] @ normal - d + slack   # (d: scalar or per node of band); detection: a touch is a gap below -slack
     el = omega > 0
     amp = np.zeros(omega.size)
