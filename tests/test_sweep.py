@@ -220,3 +220,22 @@ def test_bad_sweep_arguments_are_refused_before_any_run(folder, tmp_path):
     (tmp_path / "file").write_text("")
     with pytest.raises(InputError, match="is a file, not a folder"):
         sw.run_sweep(folder / "wall.toml", ["load.speed=0.1"], tmp_path / "file")
+
+
+def test_a_scheduler_address_and_workers_without_the_clients_cache(folder, tmp_path,
+                                                                    monkeypatch):
+    """The cluster path: Client(address); the worker's cache is its own and empty, so its
+    cache hit proves the basis was shipped, not found on a shared disk."""
+    pytest.importorskip("dask.distributed", reason="the sweep needs the 'distributed' extra")
+    from dask.distributed import LocalCluster
+
+    monkeypatch.setenv("MODALSUPER_CACHE_DIR", str(tmp_path / "client-cache"))
+    worker_cache = tmp_path / "worker-cache"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                      env={"MODALSUPER_CACHE_DIR": str(worker_cache)}) as cluster:
+        res = sw.run_sweep(folder / "wall.toml", ["load.speed=0.1"], tmp_path / "out",
+                           scheduler=cluster.scheduler_address)
+    (row,) = res.rows
+    assert row["status"] == "ok", row
+    assert row["worker_eigensolve"] is False
+    assert len(list((worker_cache / "bases").glob("*.h5"))) == 1
