@@ -197,7 +197,7 @@ def test_flexibility_cache_is_read_and_keyed_by_the_directions(rod, tmp_path, mo
     B = np.zeros((model.n_dofs, nodes.size))
     B[3 * nodes, np.arange(nodes.size)] = 1.0
     G1 = fl.contact_flexibility(model, B, cache=True, cache_dir=tmp_path)
-    assert len(list((tmp_path / "contact").glob("*.npy"))) == 1
+    assert len(list((tmp_path / "contact").glob("*.npz"))) == 1
 
     def boom(*a, **k):
         raise AssertionError("recomputed despite the cache")

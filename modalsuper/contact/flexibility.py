@@ -20,9 +20,14 @@ M-orthogonal to H0. With a rigid insert everything is done in the reduced
 coordinates q (``u = T q``). `residual_flexibility` subtracts the kept modes.
 
 ``G_c`` depends only on the model and the contact directions, not on the
-basis: with ``cache=True`` it is stored under ``<cache>/contact/<key>.npy``
+basis: with ``cache=True`` it is stored under ``<cache>/contact/<key>.npz``
 (the key hashes the mesh, the materials, the constraint and B), so a second
-collision of the same body with the same wall does no factorisation. In
+collision of the same body with the same wall does no factorisation. Each
+file holds its key, `FORMAT_VERSION` and a checksum of every array
+(`modalsuper.cache.content_hash`, by name): a damaged, truncated, forged or
+misnamed file is reported with a `CacheWarning`, computed again and replaced;
+an unusable cache location warns once and runs uncached
+(`modalsuper.cache.usable_cache_dir`). In
 memory, the factorisation of K is kept per model (`_MEMO_SIZE` models, dropped
 with the model): a tumbling body's contacts, each with its own normal and
 candidates, then cost one solve per candidate, not a factorisation each.
@@ -35,17 +40,20 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 import logging
+import warnings
 import weakref
+import zipfile
 
 from .. import tolerances as tol
-from ..cache import atomic_path, cache_dir as _cache_root, content_hash
+from ..cache import atomic_path, content_hash, usable_cache_dir
 from ..linalg import factorize_spd
-from ..errors import ModalsuperError
+from ..errors import CacheWarning, ModalsuperError
 
 log = logging.getLogger(__name__)
 
-#: Bump when the meaning of a stored flexibility changes.
-FORMAT_VERSION = 1
+#: Bump when the meaning or the layout of a stored flexibility changes (2: one ``.npz``
+#: with its key, version and a checksum, instead of a bare ``.npy``).
+FORMAT_VERSION = 2
 
 __all__ = ["contact_flexibility", "residual_flexibility", "ResidualFlexibilityError"]
 
@@ -75,6 +83,13 @@ def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir=None) 
     -------
     ndarray, shape (n_c, n_c)
         Symmetric positive semi-definite, m/N.
+
+    Warns
+    -----
+    CacheWarning
+        A cache file that fails its checks (it is computed again and
+        replaced), a file that cannot be written, or an unusable cache location
+        (once).
     """
     B = sp.csc_matrix(B, dtype=np.float64)
     if not cache:
@@ -84,26 +99,56 @@ def contact_flexibility(model, B, *, backend=None, cache=False, cache_dir=None) 
     B.sort_indices()
     key = content_hash("contact-flexibility", FORMAT_VERSION, model.body.points,
                        model.body.cells, model_fingerprint(model), B.indptr, B.indices, B.data)
-    try:
-        path = _cache_root(cache_dir, sub="contact") / f"{key}.npy"
-    except OSError as exc:
-        log.warning("contact-flexibility cache unusable (%s); computing without it", exc)
+    folder = usable_cache_dir(cache_dir, sub="contact")
+    if folder is None:   # an unusable location: warned once, computed without the cache
         return _compute(model, B, backend)
+    path = folder / f"{key}.npz"
     if path.is_file():
         try:
-            Gc = np.load(path, allow_pickle=False)
-            if Gc.shape == (B.shape[1], B.shape[1]) and np.all(np.isfinite(Gc)):
-                return Gc
-        except (OSError, ValueError) as exc:
-            log.warning("contact-flexibility cache file %s unreadable (%s); recomputing",
-                        path, exc)
+            return _read(path, key, B.shape[1])
+        except ValueError as exc:
+            warnings.warn(f"contact-flexibility cache file {path} is not usable ({exc}); "
+                          "computing it again and replacing it", CacheWarning, stacklevel=2)
     Gc = _compute(model, B, backend)
     try:
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
-                np.save(fh, Gc, allow_pickle=False)
+                np.savez(fh, **_arrays(key, Gc))
     except OSError as exc:
-        log.warning("could not write the contact-flexibility cache (%s)", exc)
+        warnings.warn(f"contact-flexibility cache file {path} could not be written ({exc}); "
+                      "the flexibility is not cached", CacheWarning, stacklevel=2)
+    return Gc
+
+
+def _checksum(arrays) -> str:
+    return content_hash("contact-flexibility-file", *(x for name in sorted(arrays)
+                                                      for x in (name, arrays[name])))
+
+
+def _arrays(key, Gc):
+    out = {"key": np.array(key), "format_version": np.array(FORMAT_VERSION), "Gc": Gc}
+    out["checksum"] = np.array(_checksum(out))
+    return out
+
+
+def _read(path, key, n_c):
+    """The stored ``G_c`` of `key`, or ValueError saying what is wrong with the file."""
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"unreadable ({type(exc).__name__}: {exc})") from None
+    stored = str(arrays.pop("checksum", ""))
+    if stored != _checksum(arrays):
+        raise ValueError("its checksum does not match its contents")
+    if "key" not in arrays or "format_version" not in arrays or "Gc" not in arrays:
+        raise ValueError("it lacks its key, version or flexibility")
+    if int(arrays["format_version"]) != FORMAT_VERSION or str(arrays["key"]) != key:
+        raise ValueError("it belongs to another key or version")
+    Gc = arrays["Gc"]
+    if Gc.dtype != np.float64 or Gc.shape != (n_c, n_c) or not np.all(np.isfinite(Gc)):
+        raise ValueError(f"its flexibility has shape {Gc.shape} and dtype {Gc.dtype}, not "
+                         f"({n_c}, {n_c}) finite float64")
     return Gc
 
 
