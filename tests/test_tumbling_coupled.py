@@ -257,6 +257,15 @@ def test_floating_decides_per_flight_and_says_why(soft):
     loose = tumbling_motion(basis, model, _wall(), contact, frame="floating", omega_rtol=1.0, **kw)
     assert loose.frames == ("floating-decoupled",)
     assert "<= omega_rtol = 1" in loose.segments[0].frame_reason
+    # a flight that does not rotate keeps the decoupled form whatever the estimate says (the
+    # spin rule, exercised here by raising its threshold above this flight's spin ratio 0.82)
+    import modalsuper.floating.tumbling as tmod
+    assert 0.5 < spin_ratio(auto.segments[0].floating) < 1.0
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(tmod, "FLOATING_SPIN_RTOL", 1.0)
+        still = tumbling_motion(basis, model, _wall(), contact, frame="floating", **kw)
+    assert still.frames == ("floating-decoupled",)
+    assert "the body does not rotate" in still.segments[0].frame_reason
     plain = tumbling_motion(basis, model, _wall(), contact, **kw)
     assert plain.frames == ("floating-decoupled",) and plain.segments[0].frame_reason == ""
     assert plain.segments[0].decoupled is plain.segments[0].floating
