@@ -81,10 +81,10 @@ def figure_rows(runs, cache_dir):
     os.environ["MODALSUPER_CACHE_DIR"] = str(cache_dir)
     from modalsuper.report import plot
     from modalsuper.report.figure_pool import start_figures
-    from modalsuper.workflows import demo
+    from modalsuper.workflows import demo, demo_output
 
     res = demo.run_demo(demo.QUICK)
-    tasks = demo._figure_tasks(res, plot)       # the demo's own figure list
+    tasks = demo_output._figure_tasks(res, plot)       # the demo's own figure list
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         plot.save_figures(tasks[:1], tmp)       # imports and fonts outside the timed part

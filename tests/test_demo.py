@@ -50,24 +50,24 @@ _QUICK_RUN = {}
 def quick_demo(tmp_path_factory):
     """``modalsuper demo --quick`` once per test session: (output folder, runs).
 
-    The CLI runs in-process; its `run_demo` result (the `VariantRun` of each
+    The CLI runs in-process; its `run_and_write_demo` runs (the `VariantRun` of each
     variant, with the objects behind the files) is kept for the tests that need
     it (tests/test_demo_tumbling.py imports this function).
     """
     if not _QUICK_RUN:
         from modalsuper.cli.main import main
-        from modalsuper.workflows import demo as demo_module
+        from modalsuper.workflows import demo_output
 
-        real = demo_module.run_demo
+        real = demo_output.run_and_write_demo
         kept = {}
 
         def spy(*args, **kwargs):
-            kept["runs"] = real(*args, **kwargs)
-            return kept["runs"]
+            kept["runs"], summary = real(*args, **kwargs)
+            return kept["runs"], summary
 
         out = tmp_path_factory.mktemp("demo")
         with pytest.MonkeyPatch.context() as mp:
-            mp.setattr(demo_module, "run_demo", spy)
+            mp.setattr(demo_output, "run_and_write_demo", spy)
             assert main(["demo", "--quick", "--out", str(out), "--quiet"]) == 0
         _QUICK_RUN.update(out=out, runs=kept["runs"])
     return _QUICK_RUN["out"], _QUICK_RUN["runs"]

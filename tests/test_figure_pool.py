@@ -111,7 +111,7 @@ def test_an_interrupted_figure_write_keeps_the_earlier_file(tmp_path, monkeypatc
 
 def test_bad_strip_times():
     from modalsuper.workflows.animate import MAX_STRIP, _strip_at
-    from modalsuper.workflows.demo import tumble_snapshots
+    from modalsuper.workflows.demo_output import tumble_snapshots
 
     assert _strip_at([0.0, 1.0]).tolist() == [0.0, 1.0]
     for bad in ([], [1.0, 1.0], [0.0, np.nan], list(range(MAX_STRIP + 1)), [[0.0, 1.0]], "x"):

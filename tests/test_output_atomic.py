@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import modalsuper.workflows.demo as demo
+import modalsuper.workflows.demo_output as demo_output
 from modalsuper.fem.model import FEModel, Material
 from modalsuper.geometry.structured import box_mesh
 from modalsuper.modal.basis import ModalBasis
@@ -44,17 +44,51 @@ def test_modes_vtu_killed_mid_write_leaves_the_old_file(bar, tmp_path, monkeypat
 
 
 def test_an_interrupted_demo_leaves_no_summary_or_report(tmp_path, monkeypatch):
-    for name in demo.COMPLETE_MARKERS:
+    for name in demo_output.COMPLETE_MARKERS:
         (tmp_path / name).write_text("an earlier, complete demo")
     (tmp_path / "notes.txt").write_text("the user's")
 
     def dies(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(demo, "write_modes_vtu", dies)
+    monkeypatch.setattr(demo_output, "write_modes_vtu", dies)
     run = SimpleNamespace(body=None, basis=None, summary={"timings_s": {"total": 0.0}})
     with pytest.raises(KeyboardInterrupt):
-        demo.write_demo({"constrained": run, "free": run}, tmp_path)
+        demo_output.write_demo({"constrained": run, "free": run}, tmp_path)
     # (the hidden .run.pending.json remembers the earlier files for the next run's clean-up)
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == \
         ["notes.txt"]
+
+
+def _slow_figure():
+    import time
+
+    time.sleep(60)
+    raise RuntimeError("never reached: the worker is stopped first")
+
+
+def test_a_failing_variant_stops_the_figure_worker_of_the_one_before(tmp_path, monkeypatch):
+    """run_and_write_demo draws the first variant's figures while the second runs; when the
+    second fails, that worker is stopped (not left drawing into a folder that is removed)."""
+    from modalsuper.report.figure_pool import start_figures
+
+    procs = []
+
+    def fake_start(runs, fig_dir, workers=None):
+        job = start_figures([("slow.png", _slow_figure, (), {}), ("b.png", _slow_figure, (), {})],
+                            fig_dir, workers=1)
+        procs.extend(p for p, _ in job._procs)
+        return job, None
+
+    def fake_run(variant, config, **kwargs):
+        if variant == "free":
+            raise KeyboardInterrupt
+        return SimpleNamespace()
+
+    monkeypatch.setattr(demo_output, "_start_figures", fake_start)
+    monkeypatch.setattr(demo_output, "run_variant", fake_run)
+    with pytest.raises(KeyboardInterrupt):
+        demo_output.run_and_write_demo(out_dir=tmp_path / "out")
+    assert len(procs) == 1 and not procs[0].is_alive() and procs[0].exitcode < 0  # terminated
+    assert [p.name for p in (tmp_path / "out").iterdir() if not p.name.startswith(".")] == []
+    assert not any(p.name.startswith(".modalsuper-staging") for p in (tmp_path / "out").iterdir())

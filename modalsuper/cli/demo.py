@@ -47,14 +47,15 @@ def run(args) -> int:
     from dataclasses import replace
 
     from ..report.output import check_run_output
-    from ..workflows.demo import DEFAULT, QUICK, VARIANTS, run_demo, write_demo
+    from ..workflows.demo import DEFAULT, QUICK, VARIANTS
+    from ..workflows.demo_output import run_and_write_demo
 
     check_run_output(args.out)  # a folder that cannot take the output: before any heavy work
     say = progress_printer(args)
     config = replace(QUICK if args.quick else DEFAULT, wall=args.wall)
     t0 = time.perf_counter()
-    runs = run_demo(config, cache=not args.no_cache, progress=say)
-    summary = write_demo(runs, args.out, config, figures=not args.no_figures, progress=say)
+    runs, summary = run_and_write_demo(config, args.out, cache=not args.no_cache,
+                                       figures=not args.no_figures, progress=say)
     wall = time.perf_counter() - t0
     if not args.quiet:
         for v in VARIANTS:

@@ -98,6 +98,16 @@ class FigureJob:
                 self._procs.append((p, recv))
             self.workers = n
 
+    def cancel(self) -> None:
+        """Stop the workers (their figures are not needed any more); `wait` then returns nothing."""
+        for p, recv in self._procs:
+            if p.is_alive():
+                p.terminate()
+            p.join()
+            recv.close()
+        self._procs, self._shares = [], []
+        self._result = ([], [])
+
     def wait(self):
         """Wait for the workers; ``(written, errors)`` as `save_figures` returns them.
 

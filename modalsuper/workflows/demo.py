@@ -50,6 +50,9 @@ Hann window and the mean removed.
 
 summary.json
 ------------
+Written, with every other file of the demo, by
+`modalsuper.workflows.demo_output` (`write_demo`, `run_and_write_demo`).
+
 ``mesh``
     ``n_nodes``, ``n_cells``, ``order`` (1 or 2), ``n_dofs`` (unconstrained
     displacement DOFs, ``3 n_nodes``) of the constrained variant's mesh (the
@@ -184,17 +187,15 @@ attribute ``position`` (3,) m.
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import time
 import warnings
-from dataclasses import asdict, dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..report.hdf5 import jsonable, write_contact, write_h5, write_rigid, write_signals
+from ..report.hdf5 import jsonable
 from ..errors import InputError
 from ..conservation import balance
 from ..contact import RigidWall, solve_contact
@@ -205,21 +206,15 @@ from ..fem.model import Material
 from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
 from ..loads import WallImpact
 from ..modal.cache import get_basis
-from ..report.markdown import write_report
-from ..report.output import RunOutput, atomic_write_text
-from ..report.vtu import write_modes_vtu
 from ..response.modal import modal_response, observe
 from ..response.truncation import truncation_report
 from ..sensors import SensorSet, Signals, paper_sensors
 from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum, window_info
 from ..spectra.rotating import rotating_line_spectrum
 from ..spectra.peaks import mode_clusters
-from ..report.motion import Wall
-from .animate import ModalMotion, SwitchedMotion, lowest_excited_mode, write_motion
-from .motion import rigid_record
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
-           "write_demo", "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
+           "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
 
 log = logging.getLogger(__name__)
 
@@ -231,10 +226,6 @@ N_RESOLVE = 20
 T_MIN = 20.0
 #: The two variants, in report order.
 VARIANTS = ("constrained", "free")
-
-#: The files that mark a complete demo output: removed when a new demo starts writing, and
-#: written last (atomically, summary.json the very last), so an interrupted demo is recognisable.
-COMPLETE_MARKERS = ("summary.json", "report.md", "report.html")
 
 
 @dataclass(frozen=True)
@@ -755,311 +746,3 @@ def run_demo(config=DEFAULT, *, cache=True, cache_dir=None, progress=None) -> di
     """Both variants (`run_variant`): ``{"constrained": ..., "free": ...}``."""
     return {v: run_variant(v, config, cache=cache, cache_dir=cache_dir, progress=progress)
             for v in VARIANTS}
-
-
-def _write_h5(runs, path):
-    def fill(f):
-        for v, r in runs.items():
-            g = f.create_group(v)
-            g.create_dataset("time", data=r.t)
-            write_signals(g, r.velocity, "velocity")
-            write_signals(g, r.velocity_elastic, "velocity_elastic")
-            g.create_dataset("spectrum/freq", data=r.spec_freq)
-            for i, name in enumerate(r.velocity.names):
-                g.create_dataset(f"spectrum/{name}", data=r.spectrum[i])
-            g.create_dataset("freq_hz", data=r.basis.freq)
-            if r.contact is not None:
-                write_contact(g, r.contact)
-            if r.motion is not None:    # the tumbling body: /<variant>/rigid, as a scene run
-                write_rigid(g, rigid_record(r.motion, r.t))
-            s = r.summary
-            g.attrs["n_rigid"] = s["n_rigid"]
-            g.attrs["fs"] = s["record"]["fs"]
-            g.attrs["t_spectrum_start"] = s["record"]["t_spectrum_start"]
-            g.attrs["summary"] = json.dumps(s)
-
-    return write_h5(path, fill)
-
-
-def _flight_mask(motion, t):
-    """True where the times `t` lie on a flight (not in a contact) of a `TumblingMotion`."""
-    segs = motion.segments
-    k = np.clip(np.searchsorted([s.t0 for s in segs], t, side="right") - 1, 0, len(segs) - 1)
-    return t >= np.array([s.t_floating for s in segs])[k]
-
-
-def _rigid_series(r, n=1500):
-    """Arrays of the free horse's rigid-motion figures (`plot_rigid_motion`, `plot_rotation_angle`)."""
-    m = r.motion
-    last = m.contact_intervals[-1][1]
-    t_show = min(m.t_end, last + max(2.0, 0.5 * last))
-    t = np.linspace(0.0, t_show, n)
-    fly = _flight_mask(m, t)
-    h = np.full((3, n), np.nan)
-    h[:, fly] = m.angular_momentum(t[fly]).T
-    cd = _com_velocity(m, r.model, r.basis, t).T
-    t_all = np.linspace(0.0, m.t_end, 3 * n)
-    _, R, _ = m.rigid(t_all)
-    return dict(t=t, com_velocity=cd, angular_momentum=h, t_angle=t_all,
-                angle_deg=_angle_deg(R))
-
-
-def _figure_tasks(runs, plot):
-    """(file name, builder, args, kwargs) of every demo figure."""
-    tasks = []
-    for v, r in runs.items():
-        s = r.summary
-        tasks.append((f"{v}_frequencies.png", plot.plot_frequency_table, (r.basis.freq,),
-                      dict(n=100)))
-        shade = [(e["t_start"], e["t_end"]) for e in s["impact"].get("episodes", [])] or \
-            [(0.0, s["impact"]["duration"])]
-        if r.motion is not None:      # every contact of the tumble
-            shade = [tuple(c) for c in r.motion.contact_intervals]
-        # the contact and four periods of the lowest elastic mode
-        t_detail = min(shade[-1][1] + 4.0 / r.basis.freq[0], float(r.t[-1]))
-        f_zoom = min(1.5 * r.basis.freq[min(9, r.basis.n_modes - 1)], s["record"]["nyquist_hz"])
-        for i, sn in enumerate(r.velocity.names):
-            tasks.append((f"{v}_{sn}_signal.png", plot.plot_signal_overview, (r.velocity, sn),
-                          dict(t_detail=t_detail, shade=shade, detail=r.velocity_detail)))
-            se = s["sensors"][sn]
-            tasks.append((f"{v}_{sn}_spectrum.png", plot.plot_spectrum_overview,
-                          (r.spec_freq, r.spectrum[i]),
-                          dict(peaks_hz=se["peaks_hz"], matched_modes=se["matched_modes"],
-                               f_max=s["record"]["nyquist_hz"], f_zoom=f_zoom,
-                               title=f"{v}: {sn}")))
-        b = r.balance
-        keep = np.ones(b.t.size, dtype=bool)
-        if r.motion is not None:   # the linear theory of the first contact holds up to the return
-            keep = b.t <= r.motion.segments[0].t_end
-        tasks.append((f"{v}_conservation.png", plot.plot_conservation,
-                      (b.t[keep], b.energy[keep], b.momentum[:3, keep], b.momentum[3:, keep]),
-                      dict(pulse=(b.t_start, b.t_end))))
-        if r.motion is not None:
-            rs = _rigid_series(r)
-            contacts = [tuple(c) for c in r.motion.contact_intervals]
-            tasks.append((f"{v}_rigid_motion.png", plot.plot_rigid_motion,
-                          (rs["t"], rs["com_velocity"], rs["angular_momentum"]),
-                          dict(contacts=contacts, title=f"{v}: centre of mass and angular "
-                               f"momentum ({len(contacts)} contacts)")))
-            tasks.append((f"{v}_rotation.png", plot.plot_rotation_angle,
-                          (rs["t_angle"], rs["angle_deg"]),
-                          dict(contacts=contacts, title=f"{v}: rotation angle of the body")))
-        c = r.contact
-        if c is not None:
-            eh = c.energy_history
-            tasks.append((f"{v}_contact.png", plot.plot_contact,
-                          (c.t, c.total_force, eh["t"],
-                           {k: eh[k] for k in ("rigid_translation", "rigid_rotation",
-                                               "elastic")}),
-                          dict(title=f"{v}: contact with the wall")))
-    return tasks
-
-
-def _start_figures(runs, fig_dir, workers=None):
-    """Start the figures (`modalsuper.report.figure_pool`): (FigureJob or None, note).
-
-    They are drawn by forked worker processes while the caller writes the
-    motion, the VTU and the HDF5 file (`benchmarks/bench_demo.py` measures the
-    stages), reusing one figure per kind in each worker (`save_figures`).
-    """
-    try:
-        from ..report import plot
-        from ..report.figure_pool import start_figures
-        return start_figures(_figure_tasks(runs, plot), fig_dir, workers=workers), None
-    except Exception as exc:  # noqa: BLE001 - optional: the run goes on without figures
-        return None, f"modalsuper.report.plot is not available ({type(exc).__name__}: {exc})"
-
-
-def _collect_figures(job, note):
-    """(files, note) of a started figure job."""
-    if job is None:
-        return [], note
-    files, errors = job.wait()
-    parts = list(job.notes)
-    if errors:
-        parts.append("modalsuper.report.plot failed on " + "; ".join(errors)
-                     + "; figures incomplete")
-    return files, ("; ".join(parts) or None)
-
-
-def tumble_snapshots(intervals, period, t_end):
-    """Snapshot times of a tumbling body's strip: the first contact, the flight, the returns.
-
-    Half a period before the first touch, the touch, the separation, the middle
-    of the first flight, the first return, the end of the last contact and a
-    period after it (clipped to `t_end`); without the flight and the returns
-    when there is one contact only.
-
-    Parameters
-    ----------
-    intervals : sequence of (float, float)
-        The contacts (`TumblingMotion.contact_intervals`), s.
-    period : float
-        Period of the lowest excited mode, s.
-    t_end : float
-        End of the record, s.
-
-    Returns
-    -------
-    ndarray
-        Increasing times, s (at most 7).
-
-    Examples
-    --------
-    >>> tumble_snapshots([(0.0, 0.5), (4.0, 4.1), (6.0, 6.8)], 1.0, 10.0).tolist()
-    [-0.5, 0.0, 0.5, 2.25, 4.0, 6.8, 7.8]
-    """
-    iv = [(float(a), float(b)) for a, b in intervals]
-    if not iv or period <= 0:
-        raise InputError(f"intervals must not be empty and period > 0, got {intervals!r}, "
-                         f"{period!r}")
-    (t0, t1), last = iv[0], iv[-1][1]
-    t = [t0 - 0.5 * period, t0, t1]
-    if len(iv) > 1:
-        t += [0.5 * (t1 + iv[1][0]), iv[1][0], last]
-    t.append(min(last + period, t_end))
-    return np.unique(np.array(t))
-
-
-def _motion(r, variant, out, config, pictures):
-    """The motion of one variant (`write_motion`): its summary entry."""
-    if r.load is None:
-        return dict(note="no load kept in the run (VariantRun.load is None)")
-    eps = r.summary["impact"].get("episodes") or []
-    span = (eps[0]["t_start"], eps[-1]["t_end"]) if eps else \
-        (0.0, float(r.summary["impact"]["duration"]))
-    if r.contact is not None:
-        wall = Wall(np.asarray(r.contact.wall.normal), r.contact.wall.plane_offset(r.body))
-    else:   # the prescribed pulse pushes the nose (-x side) as the wall would
-        wall = Wall(np.array([1.0, 0.0, 0.0]), float(r.body.points[:, 0].min()))
-    number, freq = lowest_excited_mode(r.basis, r.load, span[1], v0=r.v0, model=r.model)
-    linear = ModalMotion(r.basis, r.load, v0=r.v0, model=r.model)
-    n_periods = 3.0
-    strip_at = None
-    if r.motion is not None:
-        # the approach (t < 0) in the linear theory (a uniform translation), then the tumble;
-        # the frames run to two periods after the last contact
-        motion = SwitchedMotion(linear, r.motion, 0.0)
-        last = r.motion.contact_intervals[-1][1]
-        n_periods = max(3.0, (min(last + 2.0 / freq, r.motion.t_end) - span[1]) * freq)
-        n = len(r.motion.segments)
-        note = (f"floating frame: finite rotation, {n} contact{'s' if n != 1 else ''}, "
-                "each return resolved")
-        strip_at = tumble_snapshots(r.motion.contact_intervals, 1.0 / freq, r.motion.t_end)
-    else:
-        motion = linear
-        note = ("linear theory: rigid rotation linearised" if r.basis.n_rigid > 3 else
-                "the rigid block moves along x only")
-    info = write_motion(motion, r.body, out, variant, t_contact=span, period=1.0 / freq,
-                        n_periods=n_periods, n_frames=config.motion_frames,
-                        fps=config.motion_fps, wall=wall,
-                        title=f"{variant} horse", notes=(note, f"{config.wall} wall"),
-                        strip_dir=out / "figures", pictures=pictures, strip_at=strip_at)
-    info["mode"] = dict(number=number, freq_hz=freq)
-    return info
-
-
-def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) -> dict:
-    """Write summary.json, results.h5, body.vtu, body_free.vtu, figures, the motion and the report.
-
-    The motion of each variant (`modalsuper.workflows.animate.write_motion`):
-    ``figures/<variant>_motion.png``, ``<variant>_motion.mp4`` and
-    ``<variant>_motion.pvd`` with ``<variant>_motion/`` (the strip and the
-    video only with `figures`).
-
-    As a scene run (`modalsuper.report.output.RunOutput`): every file is
-    written into a hidden staging folder and renamed into place when all are
-    complete; the files of an earlier demo in `out_dir` that this one does not
-    write are removed (only those its ``run.json`` lists, unchanged); the
-    manifest ``run.json`` (files, sizes, SHA-256, the settings, the package
-    version) comes last. An interrupted demo leaves no ``run.json``, no
-    ``summary.json`` and no report.
-
-    Parameters
-    ----------
-    runs : dict
-        From `run_demo`.
-    out_dir : path-like
-    config : DemoConfig
-    figures : bool, optional
-    progress : callable, optional
-
-    Returns
-    -------
-    dict
-        The summary (as written to summary.json).
-    """
-
-    say = progress or (lambda m: None)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    # an earlier demo's summary and report mark a complete output: gone until this one is complete
-    for name in COMPLETE_MARKERS:
-        (out / name).unlink(missing_ok=True)
-    settings = json.dumps(jsonable(asdict(config)), indent=1, sort_keys=True)
-    with RunOutput(out, scene_text=settings, info=dict(command="modalsuper demo")) as run_out:
-        with run_out.tree() as stage:
-            summary = _write_files(runs, stage, config, figures)
-    stale = f", {len(run_out.removed)} stale files removed" if run_out.removed else ""
-    say(f"wrote {out}/summary.json, results.h5, body.vtu, body_free.vtu, report.md, "
-        f"report.html{', figures/' if summary['figures'] else ''}, <variant>_motion.pvd"
-        f"{', <variant>_motion.mp4' if figures else ''} and run.json (the manifest: "
-        f"{len(run_out.files)} files{stale})")
-    return summary
-
-
-def _write_files(runs, out, config, figures):
-    """Every file of `write_demo` into the folder `out` (the run's staging tree): the summary."""
-    t0 = time.perf_counter()
-    # the figures are drawn by worker processes while this process writes the rest
-    job, fig_note = _start_figures(runs, out / "figures") if figures else (None, "disabled")
-    for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):
-        ts = time.perf_counter()
-        write_modes_vtu(runs[v].body, runs[v].basis, out / fname)
-        tv = runs[v].summary["timings_s"]
-        tv["export"] = time.perf_counter() - ts
-        tv["total"] = tv["total"] + tv["export"]
-    t1 = time.perf_counter()
-    _write_h5(runs, out / "results.h5")
-    t2 = time.perf_counter()
-    motion = {}
-    for v in VARIANTS:
-        try:
-            motion[v] = _motion(runs[v], v, out, config, pictures=figures)
-        except ImportError as exc:  # matplotlib or imageio missing: the series alone
-            log.warning("[%s] motion pictures not written (%s)", v, exc)
-            motion[v] = dict(_motion(runs[v], v, out, config, pictures=False),
-                             note=f"no strip or video: {exc}")
-    t3 = time.perf_counter()
-    fig_files, fig_note = _collect_figures(job, fig_note)
-    t4 = time.perf_counter()
-    c = runs["constrained"]
-    summary = dict(
-        mesh=c.summary["mesh"],
-        material=dict(E=config.E, nu=config.nu, rho=config.rho),
-        settings=dict(h=config.h, order=config.order, n_modes=config.n_modes,
-                      quick=config.quick, speed=config.speed, restitution=config.restitution,
-                      shape=config.shape, fs_factor=config.fs_factor,
-                      n_resolve=config.n_resolve, t_min=T_MIN, t_max=config.t_max,
-                      wall=config.wall,
-                      window=config.window),
-        variants={v: runs[v].summary for v in VARIANTS},
-        figures=fig_files, figures_note=fig_note, motion=motion,
-        timings_s={},
-    )
-    tables = {v: runs[v].table for v in VARIANTS}
-    summary["timings_s"]["write"] = time.perf_counter() - t0
-    # the figures are drawn meanwhile: write_figures is their own wall time (the slowest
-    # worker), write_figures_wait what was left of it after the motion
-    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_motion=t3 - t2,
-                                write_figures=(job.seconds if job is not None else 0.0),
-                                write_figures_wait=t4 - t3,
-                                figure_workers=job.workers if job is not None else 0)
-    # the variants' totals include their VTU export (write_vtu): count it once
-    summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
-                                         for v in VARIANTS) + summary["timings_s"]["write"]
-                                     - summary["timings_s"]["write_vtu"])
-    summary = jsonable(summary)
-    write_report(summary, tables, out)
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
-    return summary
