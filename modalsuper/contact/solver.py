@@ -652,7 +652,8 @@ def _episodes(t, f, qd_r_after, rigid, h):
             j += 1
         a, b = max(k - 1, 0), min(j + 1, K - 1)   # the force ramps from/to zero at a and b
         seg = slice(a, b + 1)
-        J = float(np.trapezoid(total[seg], t[seg]))
+        y = total[seg]   # the trapezoid rule as np.trapezoid computes it (numpy >= 2 only)
+        J = float(np.add.reduce(np.diff(t[seg]) * (y[1:] + y[:-1]) / 2.0))
         out.append([float(t[a]), float(t[b]), J, float(total[seg].max())])
         k = j + 1
     vc, w = rigid.velocities(qd_r_after)
