@@ -8,31 +8,11 @@ import pytest
 from modalsuper.cli import main
 from modalsuper.geometry.io import save
 from modalsuper.geometry.structured import box_mesh
+from tests.scenes import bar_scene
 
 pytest.importorskip("matplotlib")
 
-SCENE = """
-[body]
-mesh = "bar.msh"
-[material]
-E = 1e6
-nu = 0.3
-rho = 1000.0
-[modes]
-n_modes = 4
-[load]
-kind = "force"
-point = [1.0, 0.05, 0.05]
-direction = [-1.0, 0.0, 0.0]
-impulse = 1.0
-duration = 0.01
-[time]
-t_end = 1.0
-fs = 100.0
-[[sensors]]
-name = "tip"
-point = [1.0, 0.05, 0.05]
-"""
+SCENE = bar_scene(duration=0.01)
 
 
 @pytest.fixture()

@@ -7,29 +7,9 @@ from modalsuper.cli import main
 from modalsuper.errors import InputError, ModalsuperError
 from modalsuper.geometry.io import save
 from modalsuper.geometry.structured import box_mesh
+from tests.scenes import bar_scene
 
-SCENE = """
-[body]
-mesh = "bar.msh"
-[material]
-E = {E}
-nu = {nu}
-rho = 1000.0
-[modes]
-n_modes = 4
-[load]
-kind = "force"
-point = [1.0, 0.05, 0.05]
-direction = [-1.0, 0.0, 0.0]
-impulse = 1.0
-duration = 0.001
-[time]
-t_end = 1.0
-fs = {fs}
-[[sensors]]
-name = "tip"
-point = [1.0, 0.05, 0.05]
-"""
+SCENE = bar_scene(E="{E}", nu="{nu}", fs="{fs}")
 
 
 @pytest.fixture()

@@ -18,26 +18,9 @@ from modalsuper.report.output import (MANIFEST, OutputWarning, RunOutput, check_
                                       read_manifest, verify_run)
 from modalsuper.workflows.run import run_scene, write_results
 from modalsuper.workflows.scene import Scene
+from tests.scenes import bar_scene
 
-SCENE = """
-[body]
-mesh = "bar.vtu"
-[material]
-E = 1e6
-nu = 0.3
-rho = 1000.0
-[modes]
-n_modes = 4
-[load]
-kind = "force"
-point = [1.0, 0.05, 0.05]
-direction = [-1.0, 0.0, 0.0]
-impulse = 1.0
-duration = 0.001
-[time]
-t_end = 0.5
-fs = 200.0
-"""
+SCENE = bar_scene(mesh="bar.vtu", t_end=0.5, fs=200.0, sensors=())
 
 
 def _sensors(*names):

@@ -20,6 +20,7 @@ from modalsuper.report.output import check_file_name, check_file_names
 from modalsuper.workflows import run as wrun
 from modalsuper.workflows.run import check_run, run_scene
 from modalsuper.workflows.scene import Scene, SceneError
+from tests.scenes import bar_scene
 
 
 def _force_scene(body):
@@ -374,29 +375,8 @@ def _cracked_bar(path):
     return len(mid)
 
 
-MERGE_SCENE = """
-[body]
-mesh = "{mesh}"
-{merge}
-[material]
-E = 1e6
-nu = 0.3
-rho = 1000.0
-[modes]
-n_modes = 6
-[load]
-kind = "force"
-point = [1.0, 0.05, 0.05]
-direction = [-1.0, 0.0, 0.0]
-impulse = 1.0
-duration = 0.001
-[time]
-t_end = 0.2
-fs = 100.0
-[[sensors]]
-name = "tip"
-point = [0.0, 0.05, 0.05]
-"""
+MERGE_SCENE = bar_scene(mesh="{mesh}", body_extra="{merge}", n_modes=6, t_end=0.2,
+                        sensors=(("tip", (0.0, 0.05, 0.05)),))
 
 
 def test_merge_nodes_key_and_flag(tmp_path, capsys):
