@@ -62,6 +62,45 @@ def _inertia_and_h(q, S0, C1, C2, B, G):
 
 
 @njit(**NJIT)
+def _contract(q, C2):
+    """D_i = sum_j q_j C2_ij (N, 3, 3): the one pass over C2 that S(q) and the centrifugal
+    force both need (S(q) = S0 + sum_i q_i (C1_i + C1_i^T + D_i))."""
+    n = q.shape[0]
+    D = np.zeros((n, 3, 3))
+    for i in range(n):
+        for j in range(n):
+            qj = q[j]
+            if qj != 0.0:
+                for c in range(3):
+                    for d in range(3):
+                        D[i, c, d] += qj * C2[i, j, c, d]
+    return D
+
+
+@njit(**NJIT)
+def _inertia_h_from(q, D, S0, C1, B, G):
+    """J(q) and H(q) from D = `_contract`(q, C2) (as `_inertia_and_h`, one pass fewer)."""
+    n = q.shape[0]
+    S = S0.copy()
+    for i in range(n):
+        qi = q[i]
+        for c in range(3):
+            for d in range(3):
+                S[c, d] += qi * (C1[i, c, d] + C1[i, d, c] + D[i, c, d])
+    tr = S[0, 0] + S[1, 1] + S[2, 2]
+    J = -0.5 * (S + S.T)
+    for c in range(3):
+        J[c, c] += tr
+    H = B.copy()
+    for k in range(3):
+        for i in range(n):
+            if q[i] != 0.0:
+                for j in range(n):
+                    H[k, j] += q[i] * G[k, i, j]
+    return J, H
+
+
+@njit(**NJIT)
 def _velocities(y, S0, C1, C2, B, G):
     """Body angular velocity w (3,) and q' (N,) from the state: the mass matrix solve."""
     n = C1.shape[0]
@@ -78,8 +117,11 @@ def _velocities(y, S0, C1, C2, B, G):
 def _rates(y, omega2, S0, C1, C2, B, G):
     """dy/dt of the coupled floating frame (see the module docstring)."""
     n = C1.shape[0]
-    w, qd, J, H = _velocities(y, S0, C1, C2, B, G)
     q = y[7:7 + n]
+    D = _contract(q, C2)
+    J, H = _inertia_h_from(q, D, S0, C1, B, G)
+    w = _solve3(J - H @ H.T, y[4:7] - H @ y[7 + n:7 + 2 * n])
+    qd = y[7 + n:7 + 2 * n] - H.T @ w
     l = y[4:7]
     out = np.empty_like(y)
     e0, e1, e2, e3 = y[0], y[1], y[2], y[3]
@@ -101,14 +143,7 @@ def _rates(y, omega2, S0, C1, C2, B, G):
         f = 0.0
         for c in range(3):
             for d in range(3):
-                f += C1[i, c, d] * W[c, d]
-        for j in range(n):
-            if q[j] != 0.0:
-                s = 0.0
-                for c in range(3):
-                    for d in range(3):
-                        s += C2[i, j, c, d] * W[c, d]
-                f += q[j] * s
+                f += (C1[i, c, d] + D[i, c, d]) * W[c, d]
         g = 0.0
         for k in range(3):
             for j in range(n):
