@@ -253,3 +253,45 @@ def test_the_free_horses_strip_shows_the_returns(summary, free):
     assert iv[1][0] in times and iv[-1][1] in times      # the first return and the last contact
     assert times == sorted(times) and len(times) == 7
     assert len(summary["motion"]["constrained"]["strip_times"]) == 6   # one contact: default
+
+
+def test_the_demo_frame_is_checked_before_any_work():
+    from dataclasses import replace
+
+    from modalsuper.workflows import demo as demo_module
+
+    with pytest.raises(ValueError, match=r"DemoConfig.frame must be one of \['floating-decoupled'"):
+        demo_module.run_variant("free", replace(demo_module.QUICK, frame="rigid"))
+
+
+def test_the_frame_note_says_which_model_and_why():
+    from types import SimpleNamespace
+
+    from modalsuper.workflows.demo import _frame_note
+
+    worst = dict(omega_ratio=0.05, omega_ratio_squared=0.0025, vibration_angular_momentum=0.12)
+    dec = _frame_note(SimpleNamespace(frames=("floating-decoupled",) * 3), "floating-decoupled",
+                      worst)
+    assert dec.startswith("decoupled closed form on every flight") and "12 % of |L|" in dec
+    assert "--frame floating" in dec
+    mixed = _frame_note(SimpleNamespace(frames=("floating-coupled", "floating-decoupled",
+                                                "floating-coupled")), "floating", worst)
+    assert mixed.startswith("coupled floating-frame model (DOP853) on 2 of 3 flights")
+    assert "estimated angular-velocity error" in mixed
+
+
+@pytest.mark.slow
+@pytest.mark.gmsh
+def test_the_quick_demo_with_coupled_flights(tmp_path):
+    """`modalsuper demo --quick --frame floating` (about a minute more than the default): the
+    report names the coupled model, every flight's model is listed, energy kept to 1e-2."""
+    from modalsuper.cli.main import main
+
+    assert main(["demo", "--quick", "--frame", "floating", "--out", str(tmp_path),
+                 "--quiet", "--no-figures"]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    tu = s["variants"]["free"]["tumbling"]
+    assert tu["frame_asked"] == "floating" and "floating-coupled" in tu["frames"]
+    assert tu["frame_note"].startswith("coupled floating-frame model")
+    assert abs(tu["energy_last_flight_J"] / tu["energy_approach_J"] - 1) < 1e-2
+    assert "coupled floating-frame model" in (tmp_path / "report.md").read_text()

@@ -25,6 +25,11 @@ def add_parser(sub):
                    help="contact: the rigid wall as a unilateral contact, force found by the "
                         "solver (default); pulse: the prescribed pulse (1 + e) m v, for "
                         "comparison (it does work a rigid wall never does)")
+    p.add_argument("--frame", choices=("floating-decoupled", "floating", "floating-coupled"),
+                   default="floating-decoupled",
+                   help="the free horse's flights: the decoupled closed form (default), the "
+                        "coupled model where each flight's estimate asks for it (floating), or "
+                        "on every flight (floating-coupled); the coupled model is slower")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
     p.add_argument("--no-figures", action="store_true", help="do not draw figures")
     add_progress_options(p)
@@ -52,7 +57,7 @@ def run(args) -> int:
 
     check_run_output(args.out)  # a folder that cannot take the output: before any heavy work
     say = progress_printer(args)
-    config = replace(QUICK if args.quick else DEFAULT, wall=args.wall)
+    config = replace(QUICK if args.quick else DEFAULT, wall=args.wall, frame=args.frame)
     t0 = time.perf_counter()
     runs, summary = run_and_write_demo(config, args.out, cache=not args.no_cache,
                                        figures=not args.no_figures, progress=say)

@@ -119,8 +119,11 @@ def tumbling_markdown(s) -> list:
          "Each contact is solved in the linear theory about the body's current orientation, "
          "each flight between contacts in the floating frame (finite rotation). The sensor "
          "signals are the inertial velocities of this motion.", "",
-         f"- floating-frame model: **{tu['frame']}**: {tu['frame_note']} (the neglected "
-         "gyroscopic and centrifugal terms are of these relative sizes)",
+         f"- floating-frame model: **{tu['frame']}**"
+         + (" (last flight)" if len(set(tu.get("frames", ()))) > 1 else "")
+         + f": {tu['frame_note']}"
+         + (" (the neglected gyroscopic and centrifugal terms are of these relative sizes)"
+            if tu.get("frame_asked", "floating-decoupled") == "floating-decoupled" else ""),
          f"- hand-over from each contact's linear theory to the floating frame: largest node "
          f"offset {tu['handover_max_m']:.3g} m, largest energy jump {tu['energy_jump_max']:.2g}",
          f"- energy: approach {tu['energy_approach_J']:.6g} J, first flight "

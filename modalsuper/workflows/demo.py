@@ -200,7 +200,9 @@ from ..errors import InputError
 from ..conservation import balance
 from ..contact import RigidWall, solve_contact
 from ..fem.constraints import MOTIONS, RigidInsert
+from ..floating.response import FLOATING_FRAMES
 from ..floating.tumbling import MAX_CONTACTS, tumbling_motion
+from ..tolerances import FLOATING_OMEGA_RTOL
 from ..fem.cache import cached_model, model_cache_hit
 from ..fem.model import Material
 from ..geometry.shapes import DEFAULT_INSERT_BOX, horse
@@ -212,6 +214,7 @@ from ..sensors import SensorSet, Signals, paper_sensors
 from ..spectra import amplitude_spectrum, check_aliasing, identify, line_spectrum, window_info
 from ..spectra.rotating import rotating_line_spectrum
 from ..spectra.peaks import mode_clusters
+from .motion import frame_used
 
 __all__ = ["DemoConfig", "DEFAULT", "QUICK", "sampling_plan", "run_variant", "run_demo",
            "VariantRun", "VARIANTS", "FS_FACTOR", "N_RESOLVE", "T_MIN"]
@@ -264,6 +267,14 @@ class DemoConfig:
         Most contacts of the free horse with the wall that `tumbling_motion`
         resolves (the first included); at the next return the record ends, with
         a note.
+    frame : {"floating-decoupled", "floating", "floating-coupled"}
+        The free horse's flights (`tumbling_motion`'s ``frame``). Default the
+        decoupled closed form: on the ``--quick`` horse the coupled model's
+        DOP853 integration (scipy's Python stepping) takes about four times as
+        long (62 s against 16 s for the tumble, `benchmarks/RESULTS_floating.md`),
+        while its estimates put the decoupled form's error above 1e-3 on most
+        flights; ``"floating"`` lets each flight's estimate decide. The report
+        states the model used and these estimates.
     """
 
     h: float = 0.15
@@ -284,6 +295,7 @@ class DemoConfig:
     motion_frames: int = 40
     motion_fps: float = 10.0
     max_contacts: int = MAX_CONTACTS
+    frame: str = "floating-decoupled"
 
 
 DEFAULT = DemoConfig()
@@ -433,6 +445,9 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
 
     if variant not in VARIANTS:
         raise InputError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    if config.frame not in FLOATING_FRAMES:
+        raise InputError(f"DemoConfig.frame must be one of {list(FLOATING_FRAMES)}, got "
+                         f"{config.frame!r}")
     say = progress or (lambda m: None)
     tm = {}
     t0 = time.perf_counter()
@@ -484,7 +499,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
             f"up to {plan['t_end']:.4g} s")
         motion = tumbling_motion(basis, model, RigidWall(config.speed), contact,
                                  t_end=plan["t_end"], max_contacts=config.max_contacts,
-                                 cache=cache, cache_dir=cache_dir)
+                                 frame=config.frame, cache=cache, cache_dir=cache_dir)
         for note in motion.notes:
             log.info("[%s] %s", variant, note)
         tm["tumbling"] = time.perf_counter() - t0
@@ -496,7 +511,7 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
         n_t = t.size
         i0 = max(plan["i_spectrum"], int(np.searchsorted(t, motion.segments[-1].t_floating)))
         post = velocity.samples(i0)
-        fr_last = motion.segments[-1].floating
+        fr_last = motion.segments[-1].decoupled   # its closed form predicts the lines
         zeros = np.zeros(basis.n_rigid)
         line = line_spectrum(basis, (np.concatenate([zeros, fr_last.q_start]),
                                      np.concatenate([zeros, fr_last.qd_start])), sset,
@@ -700,17 +715,12 @@ def _tumbling_summary(motion, model, config, ident, t_record):
         energy_last_flight_J=flights[-1]["energy_J"] if flights else None,
         energy_flight_rel_variation_max=max(f["energy_rel_variation"] for f in flights)
         if flights else None,
-        frame="floating-decoupled", coupling_max=worst,
-        frame_note=("decoupled closed form on every flight (c(t) uniform, R(t) the "
-                    "Euler-Poinsot rotation, the elastic modes in the body frame): the largest "
-                    f"coupling estimates over the flights are Omega/omega_1 = "
-                    f"{worst['omega_ratio']:.3g}, (Omega/omega_1)^2 = "
-                    f"{worst['omega_ratio_squared']:.3g} and a vibration angular momentum of "
-                    f"{100 * worst['vibration_angular_momentum']:.3g} % of |L|"),
+        frame=frame_used(motion), frames=list(motion.frames), frame_asked=config.frame,
+        coupling_max=worst, frame_note=_frame_note(motion, config.frame, worst),
         flights=flights, note=motion.note, notes=list(motion.notes),
         max_contacts=int(config.max_contacts))
     seg = motion.segments[-1]
-    rot = seg.floating.rotation
+    rot = seg.decoupled.rotation
     _, R, W = motion.rigid([motion.t_end])
     rotation = dict(regime=rot.regime, period_s=float(rot.period),
                     precession_per_period_rad=float(rot.precession_per_period),
@@ -724,6 +734,27 @@ def _tumbling_summary(motion, model, config, ident, t_record):
     shares = dict(spectrum="rotating_line_spectrum", t_start=float(seg.t_floating),
                   sensors=per, total=ident.shares())
     return tumbling, rotation, shares
+
+
+def _frame_note(motion, asked, worst):
+    """Which floating-frame model the flights used, and why (the report's sentence)."""
+    n_c = sum(f == "floating-coupled" for f in motion.frames)
+    n = len(motion.frames)
+    est = (f"the largest coupling estimates over the flights are Omega/omega_1 = "
+           f"{worst['omega_ratio']:.3g}, (Omega/omega_1)^2 = {worst['omega_ratio_squared']:.3g} "
+           f"and a vibration angular momentum of "
+           f"{100 * worst['vibration_angular_momentum']:.3g} % of |L|")
+    if asked == "floating-decoupled":
+        return ("decoupled closed form on every flight (c(t) uniform, R(t) the Euler-Poinsot "
+                "rotation, the elastic modes in the body frame), as asked (DemoConfig.frame, the "
+                "demo's default for speed: the coupled model's integration takes about four "
+                "times as long here); " + est + ": where these exceed about 1e-3 the coupled "
+                "model differs (modalsuper demo --frame floating lets each flight's estimate "
+                "decide)")
+    why = ("each flight's estimated angular-velocity error of the decoupled form against "
+           f"{FLOATING_OMEGA_RTOL:g} decided" if asked == "floating" else "as asked")
+    return (f"coupled floating-frame model (DOP853) on {n_c} of {n} flights, the decoupled closed "
+            f"form on the others ({why}); " + est)
 
 
 def _impact(config, contact, load, pulse, r_end, model):
