@@ -725,7 +725,10 @@ def _tumbling_summary(motion, model, config, ident, t_record):
     rotation = dict(regime=rot.regime, period_s=float(rot.period),
                     precession_per_period_rad=float(rot.precession_per_period),
                     omega_end=np.linalg.norm(W[0]), angle_end_deg=float(_angle_deg(R)[0]),
-                    angular_momentum=seg.rotation @ np.asarray(rot.angular_momentum))
+                    angular_momentum=(seg.rotation @ np.asarray(rot.angular_momentum)
+                                      if seg.frame == "floating-decoupled" else  # the total:
+                                      seg.floating.angular_momentum([seg.floating.t_start])[0]
+                                      @ seg.rotation.T))
     per = {}
     for name, r in ident.items():
         per[name] = dict(r.shares, rotation_only=[
