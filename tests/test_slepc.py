@@ -94,15 +94,11 @@ def test_serial_path_never_imports_petsc():
     assert out == "[]"
 
 
-def test_unknown_solver_and_constrained_body_are_refused():
+def test_unknown_solver_is_refused():
     body = box_mesh(1.0, 0.5, 0.5, n=(3, 2, 2), order=2)
     model = FEModel.from_body(body, MAT)
     with pytest.raises(InputError, match="solver must be one of .*'bogus'"):
         ModalBasis.compute(model, n_modes=3, solver="bogus")
-    ins = body.with_regions(insert=np.arange(4))
-    cmodel = FEModel.from_body(ins, MAT, constraint=RigidInsert("insert", free=("x",)))
-    with pytest.raises(InputError, match='solver="slepc" supports free bodies only'):
-        ModalBasis.compute(cmodel, n_modes=3, solver="slepc")
 
 
 def test_bad_counts_are_refused_before_petsc():
@@ -161,28 +157,36 @@ def _compare(model, ref, omega, phi, phi0):
 
 _SCRIPT = textwrap.dedent("""
     import json, sys, numpy as np
-    from modalsuper.fem.model import Material
+    from modalsuper.fem.constraints import RigidInsert
+    from modalsuper.fem.model import FEModel, Material
     from modalsuper.geometry.structured import box_mesh
     from modalsuper.modal.basis import ModalBasis
     from modalsuper.modal.slepc import ModelSpec
-    box, k, out = json.loads(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+    box, k, out, free = json.loads(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
     box["n"] = tuple(box["n"])
-    spec = ModelSpec.from_body(box_mesh(**box), Material(1.0e6, 0.3, 1000.0))
+    body, mat = box_mesh(**box), Material(1.0e6, 0.3, 1000.0)
+    if free:   # the insert: a slice of cells; each rank builds the model (the test's shortcut)
+        c = body.points[body.vertex_cells].mean(axis=1)
+        body = body.with_regions(insert=np.flatnonzero((c[:, 0] > 0.4) & (c[:, 0] < 0.6)))
+        spec = FEModel.from_body(body, mat, constraint=RigidInsert("insert", free=free.split(",")))
+    else:
+        spec = ModelSpec.from_body(body, mat)
     b = ModalBasis.compute(spec, n_modes=k, solver="slepc")
     if b is not None:
         np.savez(out, omega=b.omega, phi=b.phi, phi0=b.phi0, n_ranks=b.info["n_ranks"],
-                 rank_dofs=[r["n_dofs"] for r in b.info["ranks"]])
+                 rank_dofs=[r["n_dofs"] for r in b.info["ranks"]],
+                 effective_mass=b.info["effective_mass"], labels=list(b.rigid_labels))
 """)
 
 
-def _mpirun(n, tmp_path):
+def _mpirun(n, tmp_path, free=""):
     """The script on `n` ranks under mpiexec, in a clean environment; its npz."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PMI_"))}
     env.update(OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1",
                OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
-    out = tmp_path / f"ranks{n}.npz"
+    out = tmp_path / f"ranks{n}{free.replace(',', '')}.npz"
     cmd = [MPIEXEC, "-n", str(n), sys.executable, "-c", _SCRIPT, json.dumps(BOX),
-           str(N_MODES), str(out)]
+           str(N_MODES), str(out), free]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return np.load(out)
@@ -203,6 +207,31 @@ def test_ranks_reproduce_the_serial_basis(serial_box, tmp_path, n_ranks):
     M = model.M
     np.testing.assert_allclose(d["phi"].T @ (M @ d["phi"]), np.eye(N_MODES), atol=1e-12)
     assert np.abs(d["phi0"].T @ (M @ d["phi"])).max() < 1e-12
+
+
+@pytest.mark.mpi
+@needs_mpiexec
+def test_two_ranks_with_a_rigid_insert_reproduce_the_serial_basis(tmp_path):
+    """The reduced pencil T^T K T formed by PETSc (PtAP), the insert's motions on the last
+    rank; oracle: the serial path on the same FEModel. The effective masses (not zero here:
+    a constrained body's elastic modes carry the rz inertia) against `effective_mass`."""
+    body = box_mesh(**BOX)
+    c = body.points[body.vertex_cells].mean(axis=1)
+    body = body.with_regions(insert=np.flatnonzero((c[:, 0] > 0.4) & (c[:, 0] < 0.6)))
+    model = FEModel.from_body(body, MAT, constraint=RigidInsert("insert", free=("x", "ry")))
+    ref = ModalBasis.compute(model, n_modes=N_MODES)
+    d = _mpirun(2, tmp_path, free="x,ry")
+    assert d["labels"].tolist() == ["x", "ry"] and d["phi"].shape == (model.n_dofs, N_MODES)
+    rel, s_elastic, s_rigid = _compare(model, ref, d["omega"], d["phi"], d["phi0"])
+    assert rel < FREQ_RTOL and s_elastic < ANGLE_TOL and s_rigid < ANGLE_TOL, (rel, s_elastic,
+                                                                               s_rigid)
+    M = model.M
+    np.testing.assert_allclose(d["phi"].T @ (M @ d["phi"]), np.eye(N_MODES), atol=1e-12)
+    eff = ref.table(model)
+    assert eff["rz"].max() > 0.1                              # a check that can fail
+    for j, name in enumerate(("x", "y", "z", "rx", "ry", "rz")):
+        np.testing.assert_allclose(d["effective_mass"][:, j], eff[name], rtol=0, atol=1e-10,
+                                   err_msg=name)
 
 
 @pytest.mark.mpi

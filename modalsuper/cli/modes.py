@@ -44,7 +44,7 @@ def add_parser(sub):
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the basis cache")
     p.add_argument("--solver", choices=("serial", "slepc"), default="serial",
                    help="eigen-solver: this process (default), or SLEPc/PETSc with MUMPS, "
-                        "in parallel under mpiexec -n N (free bodies; README, 'Distributed')")
+                        "in parallel under mpiexec -n N (a free body here; README, 'Distributed')")
     add_progress_options(p)
     p.set_defaults(func=run)
     return p
@@ -151,8 +151,9 @@ def run(args) -> int:
         from ..modal.slepc import import_slepc
 
         if args.insert_box is not None or args.insert_free is not None:
-            raise InputError("--solver slepc supports free bodies only (no --insert-box or "
-                             "--insert-free)")
+            raise InputError("--solver slepc takes a free body here (no --insert-box or "
+                             "--insert-free); a rigid insert with SLEPc runs from a scene "
+                             "([modes] solver = \"slepc\") or ModalBasis.compute")
         import_slepc()                                 # missing packages: one line, exit 2
     timings = {}
     t0 = time.perf_counter()

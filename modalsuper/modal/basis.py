@@ -257,8 +257,8 @@ class ModalBasis:
             ``"serial"``: this process (`method` chooses the Lanczos).
             ``"slepc"``: SLEPc's Krylov-Schur under MPI
             (`modalsuper.modal.slepc.compute_basis`, collective over the ranks
-            of ``mpiexec``; free bodies only; `method` is not used). `model`
-            may then be a `modalsuper.modal.slepc.ModelSpec` (no matrices).
+            of ``mpiexec``; `method` is not used). `model` may then be a
+            `modalsuper.modal.slepc.ModelSpec` (a free body, no matrices).
 
         Returns
         -------
@@ -272,11 +272,9 @@ class ModalBasis:
         if solver == "slepc":
             from .slepc import compute_basis
 
-            if model.constraint is not None:
-                raise InputError('solver="slepc" supports free bodies only: the model has a '
-                                 f"rigid insert ({model.constraint!r}); use solver=\"serial\"")
             return compute_basis(model.body, model.materials, model.material_index,
-                                 assembler=model.assembler, n_modes=n_modes, f_max=f_max,
+                                 assembler=model.assembler, constraint=model.constraint,
+                                 n_modes=n_modes, f_max=f_max,
                                  tol_eig=tol_eig, shift_hz=shift_hz, progress=progress)
         if method not in ("auto", "arpack", "block"):
             raise InputError(f'method must be "auto", "arpack" or "block", got {method!r}')

@@ -33,8 +33,13 @@ that says how to install them. On Debian the packages are
 used from a virtual environment made with Debian's ``/usr/bin/python3
 -m venv --system-site-packages`` (README, "Distributed").
 
-Limits: a free body only (a rigid insert, ``u = T q``, is refused up front);
-the body's mesh (points and cells, not the matrices) is held by every rank.
+A rigid insert (``u = T q``, `RigidInsert`) is supported: the reduced pencil
+``(T^T K T, T^T M T)`` is formed by PETSc (PtAP) on the distributed matrices,
+with q distributed like the DOFs it keeps (the insert's motions on the last
+rank). `ModelSpec` (the command line's way to avoid the global matrices) is
+for free bodies; a constrained model comes as an `FEModel`. Every rank holds
+the body's mesh (points and cells, not the matrices) and, for an insert, the
+sparse T (one entry per kept DOF).
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .. import tolerances as tol
+from ..conventions import MOTIONS
 from ..errors import InputError, InputTypeError, ModalsuperError
 
 __all__ = ["compute_basis", "import_slepc", "ModelSpec", "SlepcUnavailableError", "node_ranges",
@@ -336,20 +342,73 @@ def _assemble(PETSc, comm, body, materials, index, assembler, nodes, say):
     return K, M, n_loc
 
 
-def _rigid_local(dist, M, points_loc):
-    """H0 on this rank's rows, M-orthonormal, and the unit rigid motions it came from.
-
-    Returns ``(q0, R)``: R the six rigid motions about the centre of mass (as
-    `FEModel.rigid_modes`, not normalised), q0 their M-orthonormal basis.
-    """
-    n_loc = dist.n_loc
-    e = np.zeros(n_loc)
+def _center(dist, M, points_loc):
+    """The centre of mass from M (as `FEModel.center_of_mass`), from this rank's rows."""
+    e = np.zeros(dist.n_loc)
     e[0::3] = 1.0
     Me = dist.mult(M, e[:, None])[:, 0]
     m = dist.mpi.allreduce(float(e @ Me))
-    c = np.array([dist.mpi.allreduce(float(Me[0::3] @ points_loc[:, k])) for k in range(3)]) / m
-    R = _rigid_fields(points_loc, c)
-    return dist.m_orthonormalize(R, M), R
+    return np.array([dist.mpi.allreduce(float(Me[0::3] @ points_loc[:, k]))
+                     for k in range(3)]) / m
+
+
+class _Insert:
+    """The rigid insert ``u = T q`` on distributed rows (q layout of `RigidInsert`).
+
+    q's non-insert DOFs keep the order of the DOFs, so rank r owns the q rows of its own
+    non-insert DOFs; the last rank also owns the insert's free motions (the last q rows).
+    """
+
+    def __init__(self, PETSc, comm, body, constraint, nodes):
+        rank, size = comm.getRank(), comm.getSize()
+        lo, hi = int(nodes[rank]), int(nodes[rank + 1])
+        self.T = constraint.transformation(body)            # (n_dofs, n_q), sparse, all ranks
+        self.n_q = self.T.shape[1]
+        slave = np.zeros(body.n_points, dtype=bool)
+        slave[constraint.nodes(body)] = True
+        self.n_el = 3 * int((~slave).sum())
+        q_lo = 3 * int((~slave[:lo]).sum())
+        q_hi = 3 * int((~slave[:hi]).sum()) + (self.n_q - self.n_el if rank == size - 1 else 0)
+        self.q_lo, self.nq_loc, self.last = q_lo, q_hi - q_lo, rank == size - 1
+        self.free_rows = np.repeat(~slave[lo:hi], 3)          # my DOFs that are q rows
+        T_loc = self.T[3 * lo:3 * hi].tocsr()
+        self.Ti_loc = T_loc[:, self.n_el:]
+        Ti = self.T[:, self.n_el:]
+        self.TiTi = (Ti.T @ Ti).toarray()
+        cols = T_loc.indices
+        diag = (cols >= q_lo) & (cols < q_hi)
+        row = np.repeat(np.arange(T_loc.shape[0]), np.diff(T_loc.indptr))
+        d_nnz = np.bincount(row[diag], minlength=T_loc.shape[0]).astype(PETSc.IntType)
+        o_nnz = np.bincount(row[~diag], minlength=T_loc.shape[0]).astype(PETSc.IntType)
+        n_loc = 3 * (hi - lo)
+        Tp = PETSc.Mat().createAIJ(((n_loc, 3 * body.n_points), (self.nq_loc, self.n_q)),
+                                   nnz=(d_nnz, o_nnz), comm=comm)
+        Tp.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+        idx = cols.astype(PETSc.IntType)
+        for r in range(T_loc.shape[0]):
+            a, b = T_loc.indptr[r], T_loc.indptr[r + 1]
+            Tp.setValues(3 * lo + r, idx[a:b], T_loc.data[a:b])
+        Tp.assemble()
+        self.Tp = Tp
+
+    def restrict(self, dist, U):
+        """q of this rank's rows of nodal fields U (n_loc, k) the insert can follow
+        (`RigidInsert.restrict`: least squares, exact for such fields)."""
+        rhs = dist.gram(self.Ti_loc.toarray() if self.Ti_loc.shape[0] else
+                        np.zeros((0, self.Ti_loc.shape[1])), U)
+        q_rb = np.linalg.solve(self.TiTi, rhs)
+        parts = [U[self.free_rows]] + ([q_rb] if self.last else [])
+        return np.vstack(parts)
+
+    def expand(self, Vq):
+        """``T @ Vq`` on this rank's DOF rows, for q rows Vq (nq_loc, k)."""
+        xq, yu = self.Tp.createVecs()
+        out = np.empty((yu.getLocalSize(), Vq.shape[1]))
+        for j in range(Vq.shape[1]):
+            xq.getArray()[:] = Vq[:, j]
+            self.Tp.mult(xq, yu)
+            out[:, j] = yu.getArray()
+        return out
 
 
 def _rigid_fields(points, c):
@@ -374,9 +433,13 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def compute_basis(body, materials, material_index=None, *, assembler="numba", n_modes=None,
-                  f_max=None, tol_eig=0.0, shift_hz=None, progress=None):
-    """Rigid and elastic modes of a free body with SLEPc under MPI (collective).
+def compute_basis(body, materials, material_index=None, *, assembler="numba", constraint=None,
+                  n_modes=None, f_max=None, tol_eig=0.0, shift_hz=None, progress=None):
+    """Rigid and elastic modes of a body with SLEPc under MPI (collective).
+
+    The H0 of the serial path (`rigid_basis`: the rigid motions the constraint
+    leaves free, about the centre of mass, M-orthonormal) is built from
+    geometry on each rank's rows and passed to SLEPc as the deflation space.
 
     Every rank of ``PETSc.COMM_WORLD`` calls it with the same arguments
     (``mpiexec -n N``; one process is a communicator of one rank).
@@ -393,6 +456,10 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
         (`FEModel.material_index`); required with a mapping.
     assembler : {"numba", "skfem"}, optional
         The assembler of each rank's cells (`FEModel.from_body`).
+    constraint : RigidInsert, optional
+        A rigid insert with its reference point resolved (`FEModel.constraint`):
+        the reduced pencil ``(T^T K T, T^T M T)`` is formed by PETSc (PtAP) on
+        the distributed matrices, ``u = T q`` expanded in parallel.
     n_modes : int, optional
         Number of elastic modes ...
     f_max : float, optional
@@ -437,14 +504,15 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
         raise InputError("material_index is needed with a mapping of materials "
                          "(FEModel.material_index)")
     n_dofs = 3 * body.n_points
-    n_rigid = 6
-    max_modes = n_dofs - n_rigid - 1
+    n_rigid = 6 if constraint is None else len(constraint.free)
+    n_q = n_dofs if constraint is None else n_dofs - 3 * constraint.nodes(body).size + n_rigid
+    max_modes = n_q - n_rigid - 1
     if n_modes is not None:
         if int(n_modes) != n_modes or n_modes < 1:
             raise InputError(f"n_modes must be a positive integer, got {n_modes!r}")
         if n_modes > max_modes:
             raise InputError(f"n_modes={n_modes} is more than this model allows: it has "
-                             f"{n_dofs} DOFs, {n_rigid} rigid, so at most {max_modes} elastic "
+                             f"{n_q} free DOFs, {n_rigid} rigid, so at most {max_modes} elastic "
                              "modes can be computed with SLEPc")
     elif not np.isfinite(f_max) or f_max <= 0:
         raise InputError(f"f_max must be a positive frequency in Hz, got {f_max!r}")
@@ -465,29 +533,48 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     points_loc = np.asarray(body.points[lo:hi])
 
     t0 = time.perf_counter()
-    q0, R = _rigid_local(dist, M, points_loc)
-    Mq0 = dist.mult(M, q0)
+    c = _center(dist, M, points_loc)
+    R6 = _rigid_fields(points_loc, c)        # unit rigid motions (effective masses)
+    Mf = M                                   # the full mass (H0, effective masses)
+    if constraint is None:
+        ins, dq = None, dist                 # q = u
+        phi0 = q0 = dist.m_orthonormalize(R6, M)
+        labels = tuple(MOTIONS)
+    else:                                    # the reduced pencil, by PETSc on the ranks
+        say(f"reducing to the rigid insert (free {' '.join(constraint.free)})")
+        ins = _Insert(PETSc, comm, body, constraint, nodes)
+        phi0 = dist.m_orthonormalize(R6 @ constraint.rigid_coefficients(c), M)
+        Kfull = K
+        K, M = K.PtAP(ins.Tp), M.PtAP(ins.Tp)
+        Kfull.destroy()
+        dq = _Dist(PETSc, comm, ins.nq_loc, ins.n_q)
+        q0 = ins.restrict(dist, phi0)
+        labels = tuple(constraint.free)
+    timings["reduce"] = time.perf_counter() - t0
+    Mq0 = dq.mult(M, q0)
     # the null-space check and the eigenvalue scale of the serial path
-    Kq0 = dist.mult(K, q0)
+    Kq0 = dq.mult(K, q0)
     ai, aj, av = K.getValuesCSR()
     row_abs = np.add.reduceat(np.abs(av), ai[:-1]) if av.size else np.zeros(0)
-    scale = dist.amax(row_abs) * dist.amax(q0)
-    if dist.amax(Kq0) > tol.NULL_SPACE_RTOL * scale:
+    scale = dq.amax(row_abs) * dq.amax(q0)
+    if dq.amax(Kq0) > tol.NULL_SPACE_RTOL * scale:
         raise ModalError("the geometric rigid motions are not in the null space of K "
-                         f"(|K r| / (|K| |r|) = {dist.amax(Kq0) / scale:.2e}); "
+                         f"(|K r| / (|K| |r|) = {dq.amax(Kq0) / scale:.2e}); "
                          "the stiffness matrix is inconsistent")
     del ai, aj, av, row_abs, Kq0
     dK, dM = K.getDiagonal().getArray(), M.getDiagonal().getArray()
-    lam_scale = dist.amax(dK / dM)
+    lam_scale = dq.amax(dK / dM)
     if shift_hz is None:
         x = np.asarray(body.points)
         mean, ext = x.mean(axis=0), np.ptp(x, axis=0).max()
         xl = (points_loc - mean) / ext
         u = np.column_stack([xl[:, 1] ** 2 + xl[:, 2] ** 2, xl[:, 2] ** 2 + xl[:, 0] ** 2,
                              xl[:, 0] ** 2 + xl[:, 1] ** 2]).ravel()
-        u = u - q0 @ dist.gram(Mq0, u[:, None])[:, 0]
-        Ku, Mu = dist.mult(K, u[:, None])[:, 0], dist.mult(M, u[:, None])[:, 0]
-        rq = dist.mpi.allreduce(float(u @ Ku)) / dist.mpi.allreduce(float(u @ Mu))
+        if ins is not None:                  # as the serial path: (T^T T)^-1 T^T u
+            u = ins.restrict(dist, u[:, None])[:, 0]
+        u = u - q0 @ dq.gram(Mq0, u[:, None])[:, 0]
+        Ku, Mu = dq.mult(K, u[:, None])[:, 0], dq.mult(M, u[:, None])[:, 0]
+        rq = dq.mpi.allreduce(float(u @ Ku)) / dq.mpi.allreduce(float(u @ Mu))
         sigma = -tol.SHIFT_FRACTION * min(rq, lam_scale)
     else:
         sigma = -(2 * np.pi * shift_hz) ** 2
@@ -509,12 +596,12 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     pc.setType(PETSc.PC.Type.CHOLESKY)
     pc.setFactorSolverType("mumps")
     eps.setTolerances(rtol, tol.SLEPC_MAX_IT)
-    deflation = [dist.vec(q0[:, j]) for j in range(q0.shape[1])]
+    deflation = [dq.vec(q0[:, j]) for j in range(q0.shape[1])]
     eps.setDeflationSpace(deflation)
     eps.setFromOptions()
 
     def solve(k):
-        eps.setDimensions(nev=k, ncv=min(max(2 * k + 1, k + 40), n_dofs - n_rigid))
+        eps.setDimensions(nev=k, ncv=min(max(2 * k + 1, k + 40), n_q - n_rigid))
         say(f"SLEPc Krylov-Schur, shift-invert at sigma = {sigma:.6g} (rad/s)^2, MUMPS: "
             f"{k} modes, {size} rank(s), {n_dofs} DOFs")
         eps.solve()
@@ -524,7 +611,7 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
                              f"{eps.getIterationNumber()} restarts (tolerance {rtol:g})")
         vals = np.array([eps.getEigenvalue(i).real for i in range(nconv)])
         order = np.argsort(vals)[:k]
-        V = np.empty((n_loc, k))
+        V = np.empty((dq.n_loc, k))
         vr = K.createVecRight()
         for j, i in enumerate(order):
             eps.getEigenvector(int(i), vr)
@@ -561,22 +648,23 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
             f"{n_rigid + n_zero} zero-energy motions. Likely causes: a mesh in several pieces "
             "(each adds 6)")
     t0 = time.perf_counter()
-    V = dist.m_orthonormalize(V, M, against=q0, MA=Mq0)
-    Kr = dist.gram(V, dist.mult(K, V))
+    V = dq.m_orthonormalize(V, M, against=q0, MA=Mq0)
+    Kr = dq.gram(V, dq.mult(K, V))
     w2, Q = np.linalg.eigh(0.5 * (Kr + Kr.T))
     V = V @ Q
     omega = np.sqrt(np.maximum(w2, 0.0))
     # effective masses (`modalsuper.modal.basis.effective_mass`), here where M is distributed
-    MR = dist.mult(M, R)
-    eff = dist.gram(V, MR) ** 2 / np.diag(dist.gram(R, MR))
+    phi = V if ins is None else ins.expand(V)
+    MR = dist.mult(Mf, R6)
+    eff = dist.gram(phi, MR) ** 2 / np.diag(dist.gram(R6, MR))
     timings["orthogonalize"] = time.perf_counter() - t0
-    for A in (K, M):
+    for A in (K, M) if ins is None else (K, M, Mf, ins.Tp):
         A.destroy()
 
     t0 = time.perf_counter()
     mpi = dist.mpi
-    parts = mpi.gather(V, root=0)
-    parts0 = mpi.gather(q0, root=0)
+    parts = mpi.gather(phi, root=0)
+    parts0 = mpi.gather(phi0, root=0)
     timings["gather"] = time.perf_counter() - t0
     me = {"rank": rank, "n_dofs": n_loc, "n_cells": int(np.sum(
         (np.searchsorted(nodes, body.cells[:, 0], side="right") - 1) == rank)),
@@ -585,16 +673,15 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", n_
     if rank != 0:
         return None
     phi, phi0 = np.vstack(parts), np.vstack(parts0)
-    from ..conventions import MOTIONS
 
     info = {"solver": f"SLEPc Krylov-Schur shift-invert + MUMPS Cholesky ({size} MPI rank"
                       f"{'s' if size > 1 else ''})",
             "sigma": float(sigma), "tol_eig": float(tol_eig), "slepc": eps_info,
             "n_ranks": size, "ranks": ranks, "effective_mass": eff.tolist(),
             "timings_s": {k: max(r["timings_s"][k] for r in ranks) for k in timings},
-            "n_dofs": int(n_dofs), "n_q": int(n_dofs)}
+            "n_dofs": int(n_dofs), "n_q": int(n_q)}
     log.info("modal basis: %d elastic modes up to %.4g Hz, %s", omega.size,
              omega[-1] / (2 * np.pi), info["solver"])
-    return ModalBasis(omega=omega, phi=phi, phi0=phi0, rigid_labels=tuple(MOTIONS),
+    return ModalBasis(omega=omega, phi=phi, phi0=phi0, rigid_labels=labels,
                       mode_numbers=np.arange(1, omega.size + 1), info=info)
 

@@ -17,7 +17,7 @@ Format (every table and key; ``*`` marks required ones)::
     [material]               * E* (Pa), nu*, rho* (kg/m^3)
     [modes]                  * n_modes = int | f_max = Hz (one of them*);
                                f_cut = Hz (skip modes above), skip_rtol (see run);
-                               solver = "serial" | "slepc" (SLEPc under MPI, free bodies:
+                               solver = "serial" | "slepc" (SLEPc under MPI:
                                `modalsuper.modal.slepc`)
     [load]                   * kind* = "wall" | "pulse" | "force"
                                wall:  the rigid wall as a contact (`modalsuper.contact`):
