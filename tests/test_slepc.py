@@ -10,8 +10,9 @@ Two kinds of tests:
   (oracle: the serial shift-invert Lanczos of `ModalBasis.compute`; frequencies to 1e-10
   relative, principal angles of the subspaces in the M inner product to 1e-8).
 
-The box has three different sides, so no mode is degenerate and the subspace of the first
-modes is well defined (the smallest relative gap of its 20 lowest frequencies is 1.9e-2).
+The box has three different sides, so no mode is degenerate (the smallest relative gap between
+neighbours among its 20 lowest frequencies is 2.4e-4) and the 21st frequency is 9.4e-3 above the
+20th, so the subspace of the first 20 modes is well defined.
 """
 
 from __future__ import annotations
