@@ -5,7 +5,8 @@ under ``## Catalogue``. These tests check, without running the package, that
 
 - the fragment of each entry (a literal piece of its message) is in the source of the named module,
   so a reworded message makes its entry fail here until the catalogue follows;
-- the named test exists (the file defines that test function; ``none`` marks an entry no test covers);
+- the named test exists (the file defines that test function; ``none`` marks an entry no test covers,
+  ``unreachable: <why>`` one that no input can reach);
 - every error and warning class of the package appears in the family table at the top of the page.
 """
 
@@ -28,6 +29,9 @@ GROUPS = ["Geometry and meshes", "FE model", "Modal basis and cache", "Loads", "
 
 #: Issue 16 asks for at least 40 bad inputs across the CLI, scenes, meshes, cache and outputs.
 MIN_ENTRIES_COVERED = 40
+#: The test column of an entry no input can reach (dead code, an internal invariant): this
+#: prefix, then why.
+UNREACHABLE = "unreachable:"
 #: Built-in classes a catalogue entry may name: warnings the package issues outside its family,
 #: and the OS and decoding errors the command line prints as one line (`modalsuper.cli.main`).
 BUILTINS = {"UserWarning", "RuntimeWarning", "OSError", "UnicodeDecodeError"}
@@ -58,9 +62,11 @@ def catalogue(text: str | None = None) -> list[dict]:
             group = line[4:].strip()
         elif line.startswith("| `"):
             cls, message, where, fragment, test = _cells(line)
+            why = test[len(UNREACHABLE):].strip() if test.startswith(UNREACHABLE) else None
             entries.append(dict(group=group, cls=_code(cls), message=_code(message),
                                 where=_code(where), fragment=_code(fragment),
-                                test=None if test == "none" else _code(test), line=line))
+                                test=None if test == "none" or why is not None else _code(test),
+                                unreachable=why, line=line))
     return entries
 
 
@@ -187,6 +193,16 @@ def test_the_parser_sees_a_broken_entry():
     assert "test_not_there" not in defined_tests(Path(__file__))
     assert family_table(text) == {"InputError"}
     assert _cells(r"| `a \| b` | c |") == ["`a | b`", "c"]
+    (u,) = catalogue(text.replace("`tests/test_errors_catalogue.py::test_not_there`",
+                                  "unreachable: checked before, by the caller"))
+    assert u["test"] is None and u["unreachable"] == "checked before, by the caller"
+    assert e["unreachable"] is None
+
+
+def test_each_unreachable_entry_says_why():
+    for e in ENTRIES:
+        if e["unreachable"] is not None:
+            assert len(e["unreachable"]) >= 20, f"say why no input reaches it: {e['line']}"
 
 
 @pytest.mark.parametrize("where, name", [
