@@ -258,9 +258,16 @@ def test_mode_numbers_and_bands(bar):
 
 
 def test_compute_refuses_f_max_below_the_first_mode_and_a_bad_shift(bar):
-    f1 = bar.basis.freq[0]
+    from modalsuper import tolerances as tol
+
+    f1 = bar.basis.freq[0]  # the sparse path (189 DOFs)
     _raises(InputError, rf"f_max=1e-06 Hz holds no elastic mode: the lowest is {f1:.6g} Hz",
             ModalBasis.compute, bar.model, f_max=1e-6)
+    small = FEModel.from_body(box_mesh(1.0, 0.2, 0.2, n=(3, 1, 1)), MAT)  # the dense path
+    assert small.n_dofs <= tol.DENSE_MAX_DOFS < bar.model.n_dofs
+    f1 = ModalBasis.compute(small, n_modes=1).freq[0]
+    _raises(InputError, rf"f_max=1e-06 Hz holds no elastic mode: the lowest is {f1:.6g} Hz",
+            ModalBasis.compute, small, f_max=1e-6)
     _raises(InputError, r"shift_hz must be positive, got -1\.0", ModalBasis.compute, bar.model,
             n_modes=3, shift_hz=-1.0)
 
@@ -883,3 +890,41 @@ def test_run_checks_that_need_the_model(bar):
             "shape": "half-sine", "duration": 1e-3, "impulse": 1.0}
     _raises(SceneError, r"\[load\] landmark 'nose' is not a landmark of the body; known: "
                         r"\['tip'\]", build_load, spec, bar.model, bar.basis, 1.0)
+
+
+# --- entries added to the catalogue later --------------------------------------------------------
+
+def test_contact_without_a_stable_step(bar, monkeypatch):
+    """With the residual flexibility the step is stable long before 12 halvings; a stability
+    limit of 0 (no step passes) reaches the end of the search."""
+    from modalsuper import tolerances
+    from modalsuper.contact.solver import ContactError, solve_contact
+    from modalsuper.contact.wall import RigidWall
+
+    monkeypatch.setattr(tolerances, "CONTACT_STABILITY_LIMIT", 0.0)
+    _raises(ContactError, r"no stable contact step down to h = .* s \(stability number .*\); the "
+                          r"residual flexibility may be missing modes", solve_contact, bar.basis,
+            RigidWall(0.1), bar.model, cache=False)
+
+
+def test_a_model_cache_file_that_cannot_be_written(bar, tmp_path, monkeypatch):
+    from modalsuper import cache as ms_cache
+    from modalsuper.errors import CacheWarning
+    from modalsuper.fem.cache import cached_model
+
+    def full_disk(target):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(ms_cache, "atomic_path", full_disk)
+    with pytest.warns(CacheWarning, match=r"model cache file .* could not be written \(\[Errno 28\] "
+                                          r"No space left on device\); the model is not cached"):
+        model = cached_model(bar.body, MAT, cache_dir=tmp_path)
+    assert model.n_dofs == bar.model.n_dofs
+
+
+def test_a_sweep_point_that_is_not_toml():
+    from modalsuper.workflows.sweep import dump_toml
+
+    assert "E = 1000000.0" in dump_toml({"material": {"E": 1e6}})
+    _raises(InputError, r"cannot write None \(NoneType\) as a TOML value", dump_toml,
+            {"material": {"E": None}})
