@@ -268,8 +268,11 @@ def test_compute_refuses_f_max_below_the_first_mode_and_a_bad_shift(bar):
     f1 = ModalBasis.compute(small, n_modes=1).freq[0]
     _raises(InputError, rf"f_max=1e-06 Hz holds no elastic mode: the lowest is {f1:.6g} Hz",
             ModalBasis.compute, small, f_max=1e-6)
-    _raises(InputError, r"shift_hz must be positive, got -1\.0", ModalBasis.compute, bar.model,
-            n_modes=3, shift_hz=-1.0)
+    # checked on both paths (it was ignored on the dense one) and before any work; NaN too
+    for model in (bar.model, small):
+        for bad in (-1.0, float("nan")):
+            _raises(InputError, rf"shift_hz must be positive, got {bad!r}", ModalBasis.compute,
+                    model, n_modes=3, shift_hz=bad)
 
 
 def test_a_stiffness_that_does_not_hold_the_rigid_motions(bar):

@@ -296,6 +296,8 @@ class ModalBasis:
         else:
             if not np.isfinite(f_max) or f_max <= 0:
                 raise InputError(f"f_max must be a positive frequency in Hz, got {f_max!r}")
+        if shift_hz is not None and not (np.isfinite(shift_hz) and shift_hz > 0):
+            raise InputError(f"shift_hz must be positive, got {shift_hz!r}")
         say = progress or (lambda msg: None)
         timings = {}
         t0 = time.perf_counter()
@@ -320,8 +322,6 @@ class ModalBasis:
         if shift_hz is None:
             sigma = -tol.SHIFT_FRACTION * _lowest_estimate(model, K, M, q0, lam_scale)
         else:
-            if shift_hz <= 0:
-                raise InputError(f"shift_hz must be positive, got {shift_hz!r}")
             sigma = -(2 * np.pi * shift_hz) ** 2
         say(f"factorising K - sigma M ({K.shape[0]} DOFs)")
         t0 = time.perf_counter()
