@@ -145,3 +145,27 @@ def test_general_start_against_penalty_integration(rod):
     np.testing.assert_allclose(c_pen[:3], c_mod[:3], atol=PENALTY_RTOL * scale)
     np.testing.assert_allclose(c_pen[3:] * L, c_mod[3:] * L, atol=PENALTY_RTOL * scale)
     assert not np.any(model.body.points[nb, 0] - d + u[3 * nb] < -1e-3)
+
+
+def test_a_start_inside_the_wall_and_receding_lasts_until_the_node_is_out(rod):
+    """No force and no work, and the contact's record ends with every node out of the wall (a
+    tumbling body's flight must not start inside it: it would return at once, again and again)."""
+    model, basis = rod
+    q, qd, d = _start(model, basis, 5e-4)
+    qd = qd.copy()
+    rigid = model.rigid_modes() @ np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])   # moving out
+    qd[:basis.n_rigid] = basis.phi0.T @ (model.M @ rigid)
+    qd[basis.n_rigid:] = 0.0
+    res = solve_contact(basis, RigidWall(0.2), model, q_init=q, qd_init=qd, offset=d,
+                        t_end=1e-3, cache=False)
+    assert res.episodes == () and not res.force.any()
+    assert abs(res.work) <= 1e-12 * res.energy_before
+    assert any("inside the wall" in n for n in res.info["notes"])
+    Phi = np.hstack([basis.phi0, basis.phi])
+    nb = boundary_nodes(model.body.cells)
+    t_last = float(res.load.t[-1])
+    w = np.concatenate([np.zeros(basis.n_rigid), basis.omega])
+    c, s = np.cos(w * t_last), np.sin(w * t_last)
+    q_end = q * c + np.divide(qd * s, w, out=qd * t_last, where=w > 0)
+    gap_end = model.body.points[nb, 0] - d + (Phi @ q_end)[3 * nb]
+    assert gap_end.min() >= 0.0, gap_end.min()

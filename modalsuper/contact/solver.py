@@ -35,7 +35,11 @@ wall: the hand-over from the floating frame allows the linear theory's
 ``O(theta^2 r)`` difference. Such a penetration is kept, not pushed out (the
 node's gap is counted from where it starts, with a note): pushing it out
 released its elastic energy as work of the wall (3e-3 of the energy on one
-return of the demo's free horse).
+return of the demo's free horse). The kept penetration follows its node out
+of the wall, never back in; such a start is a touch at t = 0, and its segment
+goes on (force-free if need be) until no candidate is left inside, so that
+the flight after it does not start inside the wall (the full demo horse
+otherwise returned 32 times in 9 ms, one step each, to max_contacts).
 
 After the force has vanished for a while the body flies freely; the next
 touch of any boundary node near the wall is found from the closed form (a
@@ -84,6 +88,9 @@ log = logging.getLogger(__name__)
 MAX_WIDEN = 6
 #: Steps with zero force after which a contact segment ends (and free flight begins).
 LINGER_STEPS = 40
+#: A segment that started inside the wall goes on (force-free) until its nodes are out, at most
+#: this many times LINGER_STEPS.
+LINGER_OUT = 25
 from ..tolerances import ROTATION_LIMIT  # noqa: E402 (defined in tolerances.py)
 from ..errors import InputError, InputTypeError, ModalsuperError
 
@@ -482,7 +489,9 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
         rows = _RowsOf(np.zeros(0, dtype=np.int64), np.zeros((0, Phi.shape[1])), Phi, normal,
                        model.body.n_points)
     Wc = rows(nodes)
-    g0c = model.body.points[nodes] @ normal - d + lift[nodes]
+    lift = lift.copy()                   # the kept penetration, per node (m): shrinks here
+    g0c = model.body.points[nodes] @ normal - d
+    lift_c = lift[nodes].copy()
     h, N, R, D, C, rho, r_max = _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale)
     n_dyn = n_r + N
     Wd = Wc[:, :n_dyn]
@@ -509,9 +518,16 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
         pen_scale = wall.speed * t_est
         penetrating = np.zeros(0, dtype=np.int64)
         n_steps = 0
+        first = True
         while True:
-            t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal, d - lift[band],
-                                  W_band, omega_all, slack=tol.PENETRATION_RTOL * pen_scale)
+            if first and lift_c.any():   # a start inside the wall is a touch at t = 0
+                t_touch = 0.0
+            else:
+                lift[nodes] = lift_c
+                t_touch = _next_touch(q, v, t, horizon, model.body.points, band, normal,
+                                      d - lift[band], W_band, omega_all,
+                                      slack=tol.PENETRATION_RTOL * pen_scale)
+            first = False
             if t_touch is None:
                 break
             theta = float(np.linalg.norm(_rotation_angle(q[:n_r] + (t_touch - t) * v[:n_r], rigid)))
@@ -528,9 +544,11 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
             lam = np.zeros(nodes.size)
             active = np.zeros(nodes.size, dtype=bool)
             moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
-            Qs, Vs, Ls, Fk = [qd_], [vd_], [lam], [np.zeros(n_dyn)]
+            Qs, Vs, Ls, Fk, Lifts = [qd_], [vd_], [lam], [np.zeros(n_dyn)], [lift_c.copy()]
             zero_run, k = 0, 0
-            while zero_run < LINGER_STEPS:
+            # the segment ends LINGER_STEPS steps after the force vanished, and once no node is
+            # left inside the wall it started in (at most LINGER_OUT times longer)
+            while zero_run < LINGER_STEPS or (lift_c.any() and zero_run < LINGER_OUT * LINGER_STEPS):
                 k += 1
                 n_steps += 1
                 if n_steps > max_steps:
@@ -539,7 +557,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
                 fk = Fk[-1]
                 qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
                 vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
-                b = g0c + Wd @ qf
+                b = g0c + lift_c + Wd @ qf
                 if moving_qs:
                     b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
                 lam_new, active, _, w = _lcp(D, b, active, None, factors)
@@ -547,18 +565,25 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
                 qd_ = qf + C[4] * fk1
                 vd_ = vf + C[6] * fk1
                 pen = max(pen, float(-w.min()))
+                # a kept penetration follows its node out of the wall, never back in
+                np.minimum(lift_c, np.maximum(lift_c - w, 0.0), out=lift_c)
+                Lifts.append(lift_c.copy())
                 Qs.append(qd_)
                 Vs.append(vd_)
                 Ls.append(lam_new)
                 Fk.append(fk1)
                 lam = lam_new
                 zero_run = zero_run + 1 if not lam.any() else 0
+            if lift_c.any():
+                notes.append(f"{np.count_nonzero(lift_c)} candidates are still up to "
+                             f"{lift_c.max():.3g} m inside the wall they started in, "
+                             f"{zero_run} steps after the force vanished")
             # the checks of the segment, in one pass: mid-step gaps (force linear over each
             # step), other boundary nodes near the wall, the energy split
             Q, V, Lm, FK = (np.array(x) for x in (Qs, Vs, Ls, Fk))
             seg_t = t + h * np.arange(k + 1)
             QM = mid_c * Q[:-1] + mid_a0 * V[:-1] + mid_fk * FK[:-1] + mid_fk1 * FK[1:]
-            GM = g0c + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
+            GM = g0c + np.array(Lifts[:-1]) + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
             if moving_qs:
                 QN = np.array([_free(qn0, vn0, omega_all[n_dyn:], tau)[0] for tau in seg_t - t])
                 GM += 0.5 * (QN[:-1] + QN[1:]) @ Wn.T   # (the mid-step free motion, to O(h^2))
