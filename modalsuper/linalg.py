@@ -325,7 +325,12 @@ def factorize_spd(A, *, backend=None) -> SPDFactor:
     if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
         raise InputError(f"A must be a non-empty square matrix, got shape {A.shape}")
     if not np.all(np.isfinite(A.data)):
-        raise InputError("A has NaN or infinite entries")
+        bad = np.flatnonzero(~np.isfinite(A.data))
+        outer = int(np.searchsorted(A.indptr, bad[0], side="right") - 1)
+        row, col = (outer, int(A.indices[bad[0]])) if A.format == "csr" else \
+            (int(A.indices[bad[0]]), outer)
+        raise InputError(f"A has NaN or infinite entries: {bad.size} of {A.nnz} stored "
+                         f"(first A[{row}, {col}] = {float(A.data[bad[0]])!r})")
     scale = np.abs(A.data).max(initial=0.0)
     asym = abs(A - A.T).max() if A.nnz else 0.0
     if asym > SYMMETRY_RTOL * scale:

@@ -420,7 +420,8 @@ class Signals:
         if t.ndim != 1:
             raise InputError(f"t must be 1-D (n_t,), got shape {t.shape}")
         if not np.all(np.isfinite(t)):
-            raise InputError("t must be finite (seconds)")
+            i = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise InputError(f"t must be finite (seconds), got t[{i}] = {float(t[i])!r}")
         names = tuple(self.names)
         for n in names:
             _check_name(n, "every name")

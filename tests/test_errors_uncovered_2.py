@@ -214,7 +214,8 @@ def test_fe_model_arguments(bar):
 def test_factorize_spd_refuses_nan():
     from modalsuper.linalg import factorize_spd
 
-    _raises(InputError, r"A has NaN or infinite entries", factorize_spd,
+    _raises(InputError, r"A has NaN or infinite entries: 1 of 3 stored \(first A\[1, 1\] = nan\)",
+            factorize_spd,
             sp.diags([1.0, np.nan, 1.0]).tocsr())
 
 
@@ -517,7 +518,7 @@ def _fake_basis(**changes):
 @pytest.mark.parametrize("basis, exc, match", [
     ("modes.h5", InputTypeError, r"basis must be a ModalBasis \(with omega, phi, phi0\), got str"),
     (_fake_basis(omega=np.array([-1.0, 2.0])), InputError,
-     r"basis\.omega must be finite, >= 0 rad/s, 1-D"),
+     r"basis\.omega must be finite, >= 0 rad/s, 1-D, got shape \(2,\), min -1\.0"),
     (_fake_basis(phi0=np.zeros((4, 1))), InputError,
      r"basis shapes disagree: omega \(2,\), phi \(3, 2\), phi0 \(4, 1\)"),
 ])
@@ -563,7 +564,7 @@ def test_modal_response_views(bar):
                         r"got 'strain'", r.project, np.zeros((1, bar.model.n_dofs)), "strain")
     sel = np.arange(basis.n_modes)
     C = sp.csr_matrix(([np.nan], ([0], [0])), shape=(1, bar.model.n_dofs))
-    _raises(InputError, r"^C must be finite$", modal_rows, basis, sel, C)
+    _raises(InputError, r"^C must be finite: 1 NaN or infinite entries$", modal_rows, basis, sel, C)
     _raises(InputError, rf"C must be finite, shape \(n_obs, {bar.model.n_dofs}\), got \(1, 3\)",
             modal_rows, basis, sel, np.zeros((1, 3)))
     C = np.zeros((1, bar.model.n_dofs))
@@ -586,7 +587,8 @@ def test_sensor_sets_and_signals(bar):
 
     _raises(InputTypeError, r"body must be a modalsuper\.geometry\.Body, got str",
             SensorSet.from_body, "bar.vtu", [Sensor("a", point=(0.5, 0.1, 0.1))])
-    _raises(InputError, r"t must be finite \(seconds\)", Signals, np.array([0.0, np.nan]),
+    _raises(InputError, r"t must be finite \(seconds\), got t\[1\] = nan", Signals,
+            np.array([0.0, np.nan]),
             np.zeros((1, 3, 2)), ("a",), np.zeros((1, 3)), "velocity")
     _raises(InputTypeError, r"sensor_set must be a SensorSet, got list", Signals.from_rows,
             [0.0, 1.0], np.zeros((3, 2)), [Sensor("a", point=(0.5, 0.1, 0.1))])
@@ -696,8 +698,10 @@ def test_peaks_and_their_matching():
     f = np.arange(8.0)
     _raises(InputError, r"freq and amp must be 1-D of one length >= 3, got \(8,\) and \(7,\)",
             find_peaks_spectrum, f, np.ones(7))
-    _raises(InputError, r"amp must be finite and >= 0", find_peaks_spectrum, f, -np.ones(8))
-    _raises(InputError, r"freq must be ascending", find_peaks_spectrum, f[::-1], np.ones(8))
+    _raises(InputError, r"amp must be finite and >= 0, got min -1\.0", find_peaks_spectrum, f,
+            -np.ones(8))
+    _raises(InputError, r"freq must be ascending, got freq\[0\] = 7\.0, freq\[1\] = 6\.0",
+            find_peaks_spectrum, f[::-1], np.ones(8))
     _raises(InputError, r"peaks_hz and modal_freq_hz must be 1-D and mode_numbers match "
                         r"modal_freq_hz, got \(1,\), \(2,\), \(1,\)", match_peaks, [1.0],
             [1.0, 2.0], [1], 0.1)
@@ -724,7 +728,8 @@ def test_windows_and_amplitude_spectra():
             amplitude_spectrum, 1.0, 10.0)
     _raises(InputError, r"x needs at least 4 samples along axis -1, got 3", amplitude_spectrum,
             x[:3], 10.0)
-    _raises(InputError, r"^x must be finite$", amplitude_spectrum, np.r_[x[:-1], np.nan], 10.0)
+    _raises(InputError, r"^x must be finite: 1 of 16 samples are NaN or infinite$",
+            amplitude_spectrum, np.r_[x[:-1], np.nan], 10.0)
 
 
 def test_elastic_signals_options(bar):

@@ -66,7 +66,8 @@ def _check_basis(basis):
                             f"{type(basis).__name__}")
     omega = np.asarray(basis.omega, dtype=np.float64)
     if omega.ndim != 1 or not np.all(np.isfinite(omega)) or np.any(omega < 0):
-        raise InputError("basis.omega must be finite, >= 0 rad/s, 1-D")
+        raise InputError(f"basis.omega must be finite, >= 0 rad/s, 1-D, got shape {omega.shape}"
+                         f"{f', min {float(np.min(omega))!r}' if omega.size else ''}")
     phi, phi0 = np.asarray(basis.phi), np.asarray(basis.phi0)
     if phi.shape[1] != omega.size or phi0.shape[0] != phi.shape[0]:
         raise InputError(f"basis shapes disagree: omega {omega.shape}, phi {phi.shape}, "
@@ -375,7 +376,8 @@ def modal_rows(basis, sel, C):
         if C.shape[1] != n_dofs:
             raise InputError(f"C must have {n_dofs} columns (DOFs), got shape {C.shape}")
         if not np.all(np.isfinite(C.data)):
-            raise InputError("C must be finite")
+            raise InputError(f"C must be finite: {int(np.sum(~np.isfinite(C.data)))} NaN or "
+                             "infinite entries")
         nz = np.unique(C.indices)  # only the DOFs the rows touch: O(nnz n_modes)
         Cs = C[:, nz]
         return np.hstack([np.asarray(Cs @ basis.phi0[nz]), np.asarray(Cs @ basis.phi[nz][:, sel])])

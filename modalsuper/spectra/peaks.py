@@ -103,10 +103,11 @@ def find_peaks_spectrum(freq, amp, *, prominence=DEFAULT_PROMINENCE, height=None
         raise InputError(f"freq and amp must be 1-D of one length >= 3, got {freq.shape} "
                          f"and {amp.shape}")
     if not (np.all(np.isfinite(amp)) and np.all(amp >= 0)):
-        raise InputError("amp must be finite and >= 0")
+        raise InputError(f"amp must be finite and >= 0, got min {float(np.min(amp))!r}")
     df = freq[1] - freq[0]
     if not df > 0:
-        raise InputError("freq must be ascending")
+        raise InputError(f"freq must be ascending, got freq[0] = {float(freq[0])!r}, "
+                         f"freq[1] = {float(freq[1])!r}")
     for name, v in (("prominence", prominence), ("height", height)):
         if v is not None and not (np.isfinite(v) and 0 <= v <= 1):
             raise InputError(f"{name} must be a fraction of the largest amplitude in [0, 1], "

@@ -205,7 +205,8 @@ def amplitude_spectrum(x, fs, *, window="hann", nfft=None, detrend="constant", a
     if n < 4:
         raise InputError(f"x needs at least 4 samples along axis {axis}, got {n}")
     if not np.all(np.isfinite(x)):
-        raise InputError("x must be finite")
+        raise InputError(f"x must be finite: {int(np.sum(~np.isfinite(x)))} of {x.size} "
+                         "samples are NaN or infinite")
     nfft = _check_nfft(nfft, n)
     if detrend == "constant":
         x = x - x.mean(axis=-1, keepdims=True)
