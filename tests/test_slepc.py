@@ -312,3 +312,20 @@ def test_scene_with_the_slepc_solver_gives_the_serial_signals(tmp_path):
     assert "SLEPc" in out["slepc"][1] and "SLEPc" not in out["serial"][1]
     ref = out["serial"][0]
     np.testing.assert_allclose(out["slepc"][0], ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+
+
+@pytest.mark.mpi
+@needs_slepc
+def test_two_materials_in_process_reproduce_the_serial_basis():
+    """A region map of two materials (E and rho differ): each rank's sub-mesh carries them."""
+    body = box_mesh(1.0, 0.37, 0.23, n=(8, 3, 2), order=2)
+    c = body.points[body.vertex_cells].mean(axis=1)
+    left = np.flatnonzero(c[:, 0] < 0.5)
+    body = body.with_regions(soft=left, hard=np.setdiff1d(np.arange(body.n_cells), left))
+    model = FEModel.from_body(body, {"soft": MAT, "hard": Material(E=8e6, nu=0.25, rho=3000.0)})
+    ref = ModalBasis.compute(model, n_modes=12)
+    b = ModalBasis.compute(model, n_modes=12, solver="slepc")
+    rel, s_elastic, s_rigid = _compare(model, ref, b.omega, b.phi, b.phi0)
+    assert rel < FREQ_RTOL and s_elastic < ANGLE_TOL and s_rigid < ANGLE_TOL
+    one = ModalBasis.compute(FEModel.from_body(body, MAT), n_modes=12)   # it matters
+    assert np.max(np.abs(one.omega - ref.omega) / ref.omega) > 0.1
