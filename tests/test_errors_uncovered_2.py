@@ -66,7 +66,8 @@ def test_gmsh_models_that_are_not_tetrahedra():
     with _gmsh.session("hexahedra") as gmsh:
         _discrete_model(gmsh, [(5, [list(range(8))])])  # type 5: an 8-node hexahedron
         _raises(MeshError, r"volume 1 holds gmsh element type 5; only tetrahedra \(type 4\) and "
-                           r"10-node tetrahedra \(type 11\) are supported", _gmsh.model_to_body, gmsh)
+                           r"10-node tetrahedra \(type 11\) are supported",
+                _gmsh.model_to_body, gmsh)
     with _gmsh.session("mixed") as gmsh:
         _discrete_model(gmsh, [(4, b.cells[:1, :4]), (11, b.cells[1:2])])
         _raises(MeshError, r"the gmsh model mixes 4- and 10-node tetrahedra",
@@ -100,7 +101,8 @@ def test_mesh_files_meshio_cannot_read_or_that_are_not_3d(tmp_path):
     _raises(MeshFileError, r"cannot read mesh file '.*odd\.vtu': meshio's vtu reader failed "
                        r"\(damaged or not this format\)", load_mesh, vtu)
     flat = tmp_path / "flat.inp"  # two coordinates per node
-    flat.write_text("*NODE\n1, 0, 0\n2, 1, 0\n3, 0, 1\n4, 1, 1\n*ELEMENT, TYPE=C3D4\n1, 1, 2, 3, 4\n")
+    flat.write_text("*NODE\n1, 0, 0\n2, 1, 0\n3, 0, 1\n4, 1, 1\n"
+                    "*ELEMENT, TYPE=C3D4\n1, 1, 2, 3, 4\n")
     _raises(MeshError, r"'.*flat\.inp' is a 2-D mesh; a body needs 3-D points", load_mesh, flat)
     empty = tmp_path / "empty.xdmf"
     meshio.Mesh(np.zeros((0, 3)), [("tetra", np.zeros((0, 4), dtype=int))]).write(empty)
@@ -255,7 +257,8 @@ def test_mode_numbers_and_bands(bar):
     _raises(InputTypeError, r"modes must be a 1-D sequence of mode numbers \(ints, from 1\), "
                             r"got \[1\.5\]", mode_positions, basis, [1.5])
     _raises(InputError, r"modes has repeated mode numbers: \[1, 1\]", mode_positions, basis, [1, 1])
-    _raises(InputError, r"band needs f_lo <= f_hi, got f_lo=10\.0, f_hi=1\.0", basis.band, 10.0, 1.0)
+    _raises(InputError, r"band needs f_lo <= f_hi, got f_lo=10\.0, f_hi=1\.0", basis.band,
+            10.0, 1.0)
 
 
 def test_compute_refuses_f_max_below_the_first_mode_and_a_bad_shift(bar):
@@ -448,7 +451,8 @@ def test_the_coupled_integration_that_fails(flight, monkeypatch):
     message = "Required step size is less than spacing between numbers."
     monkeypatch.setattr(scipy.integrate, "solve_ivp", lambda *a, **k: SimpleNamespace(
         success=False, t=np.array([0.0, 0.25]), message=message))
-    _raises(InputError, r"the coupled floating-frame integration failed at t - t_start = .*0\.25.* s: "
+    _raises(InputError, r"the coupled floating-frame integration failed at "
+                        r"t - t_start = .*0\.25.* s: "
                         + message, coupled.rotation.states, [10.0])
 
 
@@ -489,7 +493,8 @@ def test_a_wall_return_search_that_needs_too_many_steps(flight, monkeypatch):
 def test_direct_integrator_options(bar):
     from modalsuper.response import direct
 
-    _raises(InputTypeError, r"method must be a string, one of .*, got 3", direct.method_parameters, 3)
+    _raises(InputTypeError, r"method must be a string, one of .*, got 3",
+            direct.method_parameters, 3)
     _raises(InputTypeError, r"rho_inf must be a real number in \[0\.5, 1\], got 'a'",
             direct.method_parameters, "hht", "a")
     _raises(InputError, r"mass must be 'lumped' or 'consistent', got 'diagonal'",
@@ -924,8 +929,9 @@ def test_a_model_cache_file_that_cannot_be_written(bar, tmp_path, monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(ms_cache, "atomic_path", full_disk)
-    with pytest.warns(CacheWarning, match=r"model cache file .* could not be written \(\[Errno 28\] "
-                                          r"No space left on device\); the model is not cached"):
+    with pytest.warns(CacheWarning, match=r"model cache file .* could not be written "
+                                          r"\(\[Errno 28\] No space left on device\); the "
+                                          r"model is not cached"):
         model = cached_model(bar.body, MAT, cache_dir=tmp_path)
     assert model.n_dofs == bar.model.n_dofs
 
