@@ -239,3 +239,14 @@ def test_a_scheduler_address_and_workers_without_the_clients_cache(folder, tmp_p
     assert row["status"] == "ok", row
     assert row["worker_eigensolve"] is False
     assert len(list((worker_cache / "bases").glob("*.h5"))) == 1
+
+
+def test_cli_bad_assignment_is_one_line_exit_2(folder, tmp_path, capsys):
+    pytest.importorskip("dask.distributed", reason="the sweep needs the 'distributed' extra")
+    from modalsuper.cli.main import main
+
+    rc = main(["sweep", str(folder / "wall.toml"), "--set", "speed=0.1", "--out",
+               str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--set key must be table.key" in err[0]
+    assert not (tmp_path / "o").exists()
