@@ -153,8 +153,8 @@ def _read(path, key, n_c):
 
 
 #: Factorisations kept in memory, per model (`_prepared`): a tumbling body's contacts differ
-#: in normal and candidates, not in K.
-_MEMO_SIZE = 2
+#: in normal and candidates, not in K. One model: the demo horse's factor holds 60-160 MB.
+_MEMO_SIZE = 1
 _MEMO = {}
 
 
