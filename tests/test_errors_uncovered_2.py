@@ -630,9 +630,10 @@ def test_identify_needs_a_matching_line_spectrum_and_uniform_sampling():
             _line(amplitude=np.ones((6, 1)), sensors=None))
     _raises(InputError, r"line is for displacement, signals record velocity", identify,
             _signals(t), basis, _line(quantity="displacement"))
-    _raises(InputError, r"line has modes that are not in the basis", identify, _signals(t),
+    _raises(InputError, r"line has modes that are not in the basis: \[7\]", identify, _signals(t),
             basis, _line(mode_numbers=[7]))
-    _raises(InputError, r"signals must be uniformly sampled \(>= 4 samples, ascending\)",
+    _raises(InputError, r"signals must be uniformly sampled \(>= 4 samples, ascending\), got 5 "
+                        r"samples, steps 0\.01 to 0\.04 s",
             identify, _signals(t[[0, 1, 2, 5, 9]]), basis, _line())
 
 
@@ -670,7 +671,8 @@ def test_line_spectra_and_aliasing():
     _raises(InputError, r"LineSpectrum: freq \(n_modes,\), amplitude \(n_obs, n_modes\) and "
                         r"mode_numbers \(n_modes,\) disagree: \(1,\), \(3, 2\), \(1,\)",
             _line, amplitude=np.ones((3, 2)))
-    _raises(InputError, r"LineSpectrum: amplitude must be finite and >= 0, freq finite",
+    _raises(InputError, r"LineSpectrum: amplitude must be finite and >= 0, freq finite, got "
+                        r"amplitude min -1\.0, 0 non-finite freq",
             _line, amplitude=-np.ones((3, 1)))
     _raises(InputError, r"quantity must be one of \['displacement', 'velocity', 'acceleration'\], "
                         r"got 'strain'", _line, quantity="strain")
@@ -712,11 +714,13 @@ def test_peaks_and_their_matching():
             [1.0, 2.0], [1], 0.1)
     _raises(InputTypeError, r"mode_numbers must be integers \(from 1\), got dtype float64",
             match_peaks, [1.0], [1.0], [1.0], 0.1)
-    _raises(InputError, r"peaks_hz and modal_freq_hz must be finite", match_peaks, [np.nan],
+    _raises(InputError, r"peaks_hz and modal_freq_hz must be finite, got 1 and 0 NaN or "
+                        r"infinite values", match_peaks, [np.nan],
             [1.0], [1], 0.1)
     _raises(InputError, r"resolution_hz must be > 0 Hz, got 0\.0", precision_recall, [1.0],
             [1.0], 0.0)
-    _raises(InputError, r"detected_hz and predicted_hz must be 1-D", precision_recall,
+    _raises(InputError, r"detected_hz and predicted_hz must be 1-D, got shapes \(1, 2\) and "
+                        r"\(1,\)", precision_recall,
             [[1.0, 2.0]], [1.0], 0.1)
 
 
@@ -726,7 +730,8 @@ def test_windows_and_amplitude_spectra():
     x = np.sin(np.arange(16.0))
     _raises(InputError, r"window 'hanning-ish' is not a scipy\.signal window: ",
             amplitude_spectrum, x, 10.0, window="hanning-ish")
-    _raises(InputError, r"window must have a positive sum \(coherent gain\)", amplitude_spectrum,
+    _raises(InputError, r"window must have a positive sum \(coherent gain\), got 0\.0",
+            amplitude_spectrum,
             x, 10.0, window=np.zeros(16))
     _raises(InputError, r"n must be an integer >= 4 \(samples\), got 3", window_info, "hann", 3)
     _raises(InputError, r"x must have at least one dimension \(time along axis\)",

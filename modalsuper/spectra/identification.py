@@ -204,7 +204,9 @@ class Identification(Mapping):
 def _fs_of(t):
     d = np.diff(t)
     if t.size < 4 or not (np.all(d > 0) and np.ptp(d) <= tol.UNIFORM_RTOL * d.mean()):
-        raise InputError("signals must be uniformly sampled (>= 4 samples, ascending)")
+        raise InputError("signals must be uniformly sampled (>= 4 samples, ascending), got "
+                         f"{t.size} samples, steps {d.min() if d.size else 0.0:.6g} to "
+                         f"{d.max() if d.size else 0.0:.6g} s")
     return 1.0 / float(d.mean())
 
 
@@ -270,7 +272,9 @@ def identify(signals, basis, line, *, window="hann", nfft=None, detrend="constan
     if line.quantity != signals.quantity:
         raise InputError(f"line is for {line.quantity}, signals record {signals.quantity}")
     if not np.all(np.isin(line.mode_numbers, basis.mode_numbers)):
-        raise InputError("line has modes that are not in the basis")
+        extra = sorted(set(np.asarray(line.mode_numbers).tolist())
+                       - set(np.asarray(basis.mode_numbers).tolist()))
+        raise InputError(f"line has modes that are not in the basis: {extra}")
     if isinstance(line, RotatingLineSpectrum):
         return _identify_rotating(signals, line, window=window, nfft=nfft, detrend=detrend,
                                   prominence=prominence, rel_threshold=rel_threshold,

@@ -103,7 +103,9 @@ class LineSpectrum:
             raise InputError(f"LineSpectrum: freq (n_modes,), amplitude (n_obs, n_modes) and "
                              f"mode_numbers (n_modes,) disagree: {f.shape}, {a.shape}, {m.shape}")
         if not (np.all(np.isfinite(a)) and np.all(a >= 0) and np.all(np.isfinite(f))):
-            raise InputError("LineSpectrum: amplitude must be finite and >= 0, freq finite")
+            raise InputError("LineSpectrum: amplitude must be finite and >= 0, freq finite, got "
+                             f"amplitude min {float(a.min()) if a.size else 0.0!r}, "
+                             f"{int(np.sum(~np.isfinite(f)))} non-finite freq")
         if self.quantity not in _UNITS:
             raise InputError(f"quantity must be one of {list(_UNITS)}, got {self.quantity!r}")
         if self.sensors is not None:

@@ -303,7 +303,9 @@ def match_peaks(peaks_hz, modal_freq_hz, mode_numbers, resolution_hz, *,
     if m.size and not np.issubdtype(m.dtype, np.integer):
         raise InputTypeError(f"mode_numbers must be integers (from 1), got dtype {m.dtype}")
     if not (np.all(np.isfinite(p)) and np.all(np.isfinite(f))):
-        raise InputError("peaks_hz and modal_freq_hz must be finite")
+        raise InputError(f"peaks_hz and modal_freq_hz must be finite, got "
+                         f"{int(np.sum(~np.isfinite(p)))} and {int(np.sum(~np.isfinite(f)))} "
+                         "NaN or infinite values")
     resolution_hz = float(resolution_hz)
     if not (np.isfinite(resolution_hz) and resolution_hz > 0):
         raise InputError(f"resolution_hz must be > 0 Hz, got {resolution_hz!r}")
@@ -374,7 +376,8 @@ def precision_recall(detected_hz, predicted_hz, resolution_hz) -> PrecisionRecal
     if not (np.isfinite(resolution_hz) and resolution_hz > 0):
         raise InputError(f"resolution_hz must be > 0 Hz, got {resolution_hz!r}")
     if d.ndim != 1 or q.ndim != 1:
-        raise InputError("detected_hz and predicted_hz must be 1-D")
+        raise InputError(f"detected_hz and predicted_hz must be 1-D, got shapes {d.shape} and "
+                         f"{q.shape}")
     close = np.abs(d[:, None] - q[None, :]) <= resolution_hz
     explained = close.any(axis=1)
     found = close.any(axis=0)

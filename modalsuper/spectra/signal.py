@@ -37,7 +37,8 @@ def _window(window, n):
         raise InputError(f"window must be a scipy.signal window name or a finite array of "
                          f"length n={n}, got shape {w.shape}")
     if w.sum() <= 0:
-        raise InputError("window must have a positive sum (coherent gain)")
+        raise InputError(f"window must have a positive sum (coherent gain), got "
+                         f"{float(w.sum())!r}")
     return w
 
 
