@@ -122,3 +122,18 @@ def test_a_file_of_the_old_layout_is_not_read(setup, tmp_path):
     np.save(path.with_suffix(".npy"), 3.0 * G)
     np.testing.assert_array_equal(_read_silently(model, B, tmp_path), G)
     assert fl.FORMAT_VERSION >= 2
+
+
+def test_normals_equal_to_rounding_share_one_file(setup, tmp_path):
+    """A tumbling body's normals differ in their last bits from one version of the flights'
+    arithmetic to the next; the flexibility is keyed by the normal rounded to 2^-40."""
+    from modalsuper.contact import RigidWall, solve_contact
+    from modalsuper.modal import ModalBasis
+
+    model = setup[0]
+    basis = ModalBasis.compute(model, n_modes=6)
+    results = [solve_contact(basis, RigidWall(0.1, normal=n), model, cache=True,
+                             cache_dir=tmp_path) for n in ((1.0, 0.0, 0.0), (1.0, 3e-16, 0.0))]
+    assert results[0].wall.normal[1] != results[1].wall.normal[1]
+    _one_file(tmp_path)
+    assert results[0].impulse == pytest.approx(results[1].impulse, rel=1e-12)

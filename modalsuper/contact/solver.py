@@ -480,7 +480,10 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
            horizon, rigid, flex, max_steps, timings, notes, step_scale=1.0, rows=None):
     normal = np.asarray(wall.normal)
     t0 = time.perf_counter()
-    B = _dof_rows(nodes, normal, model.n_dofs)
+    # the flexibility of the normal rounded to 2^-40 (4.5e-13 at most): a tumbling body's
+    # normals differ in their last bits whenever the flights' arithmetic changes, and the
+    # on-disk flexibilities are keyed by the directions
+    B = _dof_rows(nodes, np.round(normal * 2.0**40) / 2.0**40, model.n_dofs)
     Gc = contact_flexibility(model, B, **flex)
     timings["residual_flexibility"] = timings.get("residual_flexibility", 0.0) + \
         time.perf_counter() - t0
