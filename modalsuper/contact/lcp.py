@@ -94,7 +94,7 @@ def _solve(D, b, active, max_iter, factors):
                             factors.clear()
                         factors[key] = hit
                 x, info = _potrs(hit[0], -b[idx], lower=1)
-                if info != 0 or not np.all(np.isfinite(x)):
+                if info != 0:
                     raise sla.LinAlgError(f"potrs info {info}")
                 lam[idx] = x
             except (sla.LinAlgError, ValueError):

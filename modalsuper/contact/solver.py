@@ -547,11 +547,13 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
             lam = np.zeros(nodes.size)
             active = np.zeros(nodes.size, dtype=bool)
             moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
+            lifted = bool(lift_c.any())
             Qs, Vs, Ls, Fk, Lifts = [qd_], [vd_], [lam], [np.zeros(n_dyn)], [lift_c.copy()]
             zero_run, k = 0, 0
             # the segment ends LINGER_STEPS steps after the force vanished, and once no node is
             # left inside the wall it started in (at most LINGER_OUT times longer)
-            while zero_run < LINGER_STEPS or (lift_c.any() and zero_run < LINGER_OUT * LINGER_STEPS):
+            while zero_run < LINGER_STEPS or (lifted and zero_run < LINGER_OUT * LINGER_STEPS
+                                              and lift_c.any()):
                 k += 1
                 n_steps += 1
                 if n_steps > max_steps:
@@ -560,7 +562,9 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
                 fk = Fk[-1]
                 qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
                 vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
-                b = g0c + lift_c + Wd @ qf
+                b = g0c + Wd @ qf
+                if lifted:
+                    b += lift_c
                 if moving_qs:
                     b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
                 lam_new, active, _, w = _lcp(D, b, active, None, factors)
@@ -568,9 +572,9 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
                 qd_ = qf + C[4] * fk1
                 vd_ = vf + C[6] * fk1
                 pen = max(pen, float(-w.min()))
-                # a kept penetration follows its node out of the wall, never back in
-                np.minimum(lift_c, np.maximum(lift_c - w, 0.0), out=lift_c)
-                Lifts.append(lift_c.copy())
+                if lifted:   # a kept penetration follows its node out of the wall, never back in
+                    np.minimum(lift_c, np.maximum(lift_c - w, 0.0), out=lift_c)
+                    Lifts.append(lift_c.copy())
                 Qs.append(qd_)
                 Vs.append(vd_)
                 Ls.append(lam_new)
@@ -586,7 +590,9 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
             Q, V, Lm, FK = (np.array(x) for x in (Qs, Vs, Ls, Fk))
             seg_t = t + h * np.arange(k + 1)
             QM = mid_c * Q[:-1] + mid_a0 * V[:-1] + mid_fk * FK[:-1] + mid_fk1 * FK[1:]
-            GM = g0c + np.array(Lifts[:-1]) + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
+            GM = g0c + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
+            if lifted:
+                GM += np.array(Lifts[:-1])
             if moving_qs:
                 QN = np.array([_free(qn0, vn0, omega_all[n_dyn:], tau)[0] for tau in seg_t - t])
                 GM += 0.5 * (QN[:-1] + QN[1:]) @ Wn.T   # (the mid-step free motion, to O(h^2))
