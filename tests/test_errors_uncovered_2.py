@@ -855,10 +855,11 @@ def test_demo_arguments(monkeypatch):
 
     _raises(InputError, r"freq_hz needs at least 2 positive frequencies, got array\(\[1\.\]\)",
             demo.sampling_plan, [1.0])
-    # the check of config.wall comes after meshing and the eigen-solve: a small box stands in
-    # for the horse so that this stays fast
-    box = box_mesh(1.0, 0.2, 0.2, n=(3, 1, 1), order=2)
-    monkeypatch.setattr(demo, "horse", lambda **k: box)
+    # config.wall is checked before any work: meshing the horse would fail this test
+    def no_meshing(**kwargs):
+        raise AssertionError("meshed before the check of config.wall")
+
+    monkeypatch.setattr(demo, "horse", no_meshing)
     config = demo.DemoConfig(wall="trampoline", n_modes=6)
     _raises(InputError, r'config\.wall must be "contact" or "pulse", got \'trampoline\'',
             demo.run_variant, "free", config, cache=False)
@@ -884,11 +885,9 @@ def test_motion_pipelines_need_a_free_body_and_sensors(bar, flight):
                                                   quantity="displacement")])
     _raises(InputError, r"the SensorSet mixes quantities \['displacement', 'velocity'\]: give "
                         r"quantity=", motion.at, mixed, [0.0])
-    # rigid_record asks the motion for its rigid part before it checks the type (a str fails
-    # there with an AttributeError): a stand-in that has the rigid part reaches the check
-    stand_in = SimpleNamespace(rigid=motion.rigid)
-    _raises(InputError, r"motion must be a LoadThenFloating or a TumblingMotion, got "
-                        r"SimpleNamespace", rigid_record, stand_in, [0.0])
+    # the type is checked before the motion is asked for anything: a plain string
+    _raises(InputError, r"motion must be a LoadThenFloating or a TumblingMotion, got str",
+            rigid_record, "a motion", [0.0])
 
 
 def test_run_checks_that_need_the_model(bar):

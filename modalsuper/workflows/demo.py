@@ -445,6 +445,8 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
 
     if variant not in VARIANTS:
         raise InputError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    if config.wall not in ("contact", "pulse"):
+        raise InputError(f'config.wall must be "contact" or "pulse", got {config.wall!r}')
     if config.frame not in FLOATING_FRAMES:
         raise InputError(f"DemoConfig.frame must be one of {list(FLOATING_FRAMES)}, got "
                          f"{config.frame!r}")
@@ -480,12 +482,10 @@ def run_variant(variant, config=DEFAULT, *, cache=True, cache_dir=None,
         pulse = float(load.t[-1])        # the force is zero from here on
         for note in contact.info["notes"]:
             log.warning("[%s] %s", variant, note)
-    elif config.wall == "pulse":
+    else:                        # "pulse" (checked at the start)
         wall = WallImpact(speed=config.speed, restitution=config.restitution, shape=config.shape)
         load, v0 = wall.build(model)
         pulse = float(load.history.duration)
-    else:
-        raise InputError(f'config.wall must be "contact" or "pulse", got {config.wall!r}')
     tm["contact"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     plan = sampling_plan(basis.freq, fs_factor=config.fs_factor, n_resolve=config.n_resolve,

@@ -35,6 +35,11 @@ __all__ = ["write_demo", "run_and_write_demo", "tumble_snapshots", "COMPLETE_MAR
 
 log = logging.getLogger(__name__)
 
+#: Workers for the figures started last (those of the last variant with `run_and_write_demo`,
+#: all of them with `write_demo`), while this process writes the motion, VTU and HDF5 files.
+_LAST_WORKERS = 1
+
+
 #: The files that mark a complete demo output: removed when a new demo starts writing, and
 #: written last (atomically, summary.json the very last), so an interrupted demo is recognisable.
 COMPLETE_MARKERS = ("summary.json", "report.md", "report.html")
@@ -306,7 +311,7 @@ def _write_files(runs, out, config, figures, started=(), early=()):
     if figures:
         rest = {v: r for v, r in runs.items() if v not in (early or ())}
         if rest:
-            jobs.append(_start_figures(rest, out / "figures"))
+            jobs.append(_start_figures(rest, out / "figures", workers=_LAST_WORKERS))
     else:
         jobs = [(None, "disabled")]
     for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):

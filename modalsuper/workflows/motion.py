@@ -297,6 +297,9 @@ def rigid_record(motion, t) -> dict:
         estimates of the last flight), ``frame`` (the model used; for a tumbling
         body its last flight's, with every flight's in the note) and ``note``.
     """
+    if not isinstance(motion, (TumblingMotion, LoadThenFloating)):
+        raise InputError(f"motion must be a LoadThenFloating or a TumblingMotion, got "
+                         f"{type(motion).__name__}")
     com, R, W = _columns(*motion.rigid(t))
     frame = frame_used(motion)
     if isinstance(motion, TumblingMotion):
