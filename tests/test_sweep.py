@@ -250,3 +250,20 @@ def test_cli_bad_assignment_is_one_line_exit_2(folder, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "--set key must be table.key" in err[0]
     assert not (tmp_path / "o").exists()
+
+
+def test_a_sweep_with_failed_points_exits_3_not_the_bug_code(monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    from modalsuper.cli import sweep as cli_sweep
+    from modalsuper.cli.main import main
+    from modalsuper.workflows import sweep as wf_sweep
+
+    def ran(scene, assignments, out, **kwargs):
+        return SimpleNamespace(rows=[{}, {}], n_failed=n_failed, csv=out / "sweep.csv")
+
+    monkeypatch.setattr(wf_sweep, "run_sweep", ran)
+    for n_failed, code in ((1, cli_sweep.EXIT_POINTS_FAILED), (0, 0)):
+        assert main(["sweep", "bar-tap", "--set", "load.impulse=1,2", "--out", "o"]) == code
+    assert cli_sweep.EXIT_POINTS_FAILED == 3
+    assert "2 point(s), 0 failed" in capsys.readouterr().out

@@ -6,6 +6,9 @@ from pathlib import Path
 
 from ._progress import add_progress_options, progress_printer
 
+#: Exit code of a sweep that ran to the end with at least one failed point (see sweep.csv).
+EXIT_POINTS_FAILED = 3
+
 
 def add_parser(sub):
     p = sub.add_parser(
@@ -15,8 +18,8 @@ def add_parser(sub):
                     "each point's scene.toml, results.h5, CSVs and run.json, as 'modalsuper "
                     "run' writes them; DIR/sweep.csv one row per point. The modal basis is "
                     "computed once per distinct body and material (a uniform change of E and "
-                    "rho only rescales it); a failed point is a row with its error. Needs the "
-                    "'distributed' extra.")
+                    "rho only rescales it); a failed point is a row with its error, and the exit "
+                    "code is then 3. Needs the 'distributed' extra.")
     p.add_argument("scene", metavar="SCENE",
                    help="a scene file (TOML) or a built-in scene: horse-wall, horse-wall-free, "
                         "bar-tap")
@@ -42,4 +45,6 @@ def run(args) -> int:
                        n_workers=args.workers, progress=say)
     if not args.quiet:
         print(f"{len(result.rows)} point(s), {result.n_failed} failed; wrote {result.csv}")
-    return 0 if result.n_failed == 0 else 1
+    # 1 is a bug's exit code and 2 a user error's (docs/errors.md): a sweep that ran but has
+    # failed points says so with its own code
+    return 0 if result.n_failed == 0 else EXIT_POINTS_FAILED
