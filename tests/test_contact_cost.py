@@ -118,6 +118,16 @@ def test_general_start_candidates_by_their_own_reach_give_the_same_contact():
     t_end = t_est
     auto = solve_contact(basis, RigidWall(speed, normal=normal), model, q_init=q, qd_init=qd,
                          offset=d, t_end=t_end, cache=False)
+    # the sampled search in chunks of a few samples finds the same candidates
+    omega_all = np.concatenate([np.zeros(basis.n_rigid), basis.omega])
+    args = (nb, g - d, W, q, qd, omega_all, basis.n_rigid, 3.0 * t_est)
+    whole = solver._reaching_nodes(*args)
+    solver._SAMPLE_BUDGET, budget = 1, solver._SAMPLE_BUDGET
+    try:
+        np.testing.assert_array_equal(solver._reaching_nodes(*args), whole)
+    finally:
+        solver._SAMPLE_BUDGET = budget
+    np.testing.assert_array_equal(whole, auto.nodes)
     full = solve_contact(basis, RigidWall(speed, normal=normal, candidates=wide), model,
                          q_init=q, qd_init=qd, offset=d, t_end=t_end, cache=False)
     assert auto.nodes.size < full.nodes.size / 2      # the parts moving away are left out

@@ -88,6 +88,8 @@ log = logging.getLogger(__name__)
 MAX_WIDEN = 6
 #: Steps with zero force after which a contact segment ends (and free flight begins).
 LINGER_STEPS = 40
+#: Gap samples held at once by the candidate search of a general start (`_reaching_nodes`).
+_SAMPLE_BUDGET = 2_000_000
 #: A segment that started inside the wall goes on (force-free) until its nodes are out, at most
 #: this many times LINGER_STEPS.
 LINGER_OUT = 25
@@ -363,9 +365,14 @@ def _reaching_nodes(nb, g, W, q, v, omega, n_r, T):
     f_top = float(omega.max()) / (2 * np.pi) if el.any() else 0.0
     n_s = int(np.ceil(20.0 * f_top * T)) + 2 if f_top > 0 else 2
     ts = np.linspace(0.0, T, n_s)
-    gs = _gaps(q, v, omega, ts, W[maybe], g[maybe] - W[maybe] @ q)
-    speed = np.abs(s[maybe]) + np.abs(W[maybe][:, el]) @ (amp * omega[el])
-    dip = 0.5 * (gs[:, 1:] + gs[:, :-1]).min(axis=1) - 0.5 * speed * (ts[1] - ts[0])
+    Wm, g0m = W[maybe], g[maybe] - W[maybe] @ q
+    speed = np.abs(s[maybe]) + np.abs(Wm[:, el]) @ (amp * omega[el])
+    mid = np.full(maybe.size, np.inf)
+    chunk = max(16, int(_SAMPLE_BUDGET // max(maybe.size, omega.size, 1)))   # bounded memory
+    for a in range(0, n_s - 1, chunk):
+        gs = _gaps(q, v, omega, ts[a:a + chunk + 1], Wm, g0m)
+        mid = np.minimum(mid, 0.5 * (gs[:, 1:] + gs[:, :-1]).min(axis=1))
+    dip = mid - 0.5 * speed * (ts[1] - ts[0])
     keep = np.zeros(nb.size, dtype=bool)
     keep[maybe[dip <= level]] = True
     keep[np.argmin(g)] = True
