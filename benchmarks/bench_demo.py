@@ -3,7 +3,7 @@
 Each run is ``python -m modalsuper demo [--quick] --out TMP --quiet`` in a subprocess; the
 wall time of the process (interpreter start and imports included) is recorded with the stage
 timings of its ``summary.json`` (``timings_s``: the writes at the top level, and each variant's
-``body``, ``assemble``, ``modes``, ``contact``, ``response``, ``spectra``, ``conservation``,
+``body``, ``assemble``, ``modes``, ``contact``, ``response``, ``tumbling``, ``spectra``, ``conservation``,
 ``export``, summed over the two variants), and the load average of the machine before the run.
 
 Sequence: with ``--cold`` first one run with empty caches (a fresh ``MODALSUPER_CACHE_DIR`` and
@@ -45,8 +45,8 @@ HERE = Path(__file__).resolve().parent
 TARGETS = {("cold", "wall"): 60.0, ("second", "wall"): 15.0, ("quick", "wall"): 8.0,
            ("second", "write_figures"): 4.0, ("quick", "write_figures"): 4.0}
 #: Stage columns, in pipeline order (each variant's, summed), then the writes.
-STAGES = ("body", "assemble", "modes", "contact", "response", "spectra", "conservation",
-          "export")
+STAGES = ("body", "assemble", "modes", "contact", "response", "tumbling", "spectra",
+          "conservation", "export")
 WRITES = ("write_vtu", "write_h5", "write_motion", "write_figures", "write_figures_wait", "write")
 
 

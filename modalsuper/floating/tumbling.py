@@ -592,8 +592,9 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
         work = contact.work / contact.energy_before if contact.energy_before > 0 else 0.0
         if abs(work) > CONTACT_WORK_RTOL:
             notes.append(f"contact {len(segments) + 1} (t = {t0:.6g} s) did {work:.2g} of the "
-                         "energy in work: the rigid wall does none; the contact step does not "
-                         "follow the vibration the body brings into it")
+                         "energy in work: the rigid wall does none (the contact keeps fewer "
+                         "modes than the flight, or its step could not be refined enough: "
+                         "contact.info notes say which)")
             log.warning("%s", notes[-1])
         e_jump = float(fr.energy([fr.t_start])[0] / contact.energy_after - 1.0)
         if max(handover / size, abs(e_jump)) > HANDOVER_RTOL:
