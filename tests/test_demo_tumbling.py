@@ -267,7 +267,7 @@ def test_the_demo_frame_is_checked_before_any_work():
 def test_the_frame_note_says_which_model_and_why():
     from types import SimpleNamespace
 
-    from modalsuper.workflows.demo import _frame_note
+    from modalsuper.workflows.demo_tumbling import _frame_note
 
     worst = dict(omega_ratio=0.05, omega_ratio_squared=0.0025, vibration_angular_momentum=0.12)
     dec = _frame_note(SimpleNamespace(frames=("floating-decoupled",) * 3), "floating-decoupled",

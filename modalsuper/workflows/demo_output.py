@@ -28,7 +28,8 @@ from ..report.motion import Wall
 from ..report.output import RunOutput, atomic_write_text, check_run_output
 from ..report.vtu import write_modes_vtu
 from .animate import ModalMotion, SwitchedMotion, lowest_excited_mode, write_motion
-from .demo import DEFAULT, T_MIN, VARIANTS, _angle_deg, _com_velocity, run_variant
+from .demo import DEFAULT, T_MIN, VARIANTS, run_variant
+from .demo_tumbling import _angle_deg, _com_velocity
 from .motion import rigid_record
 
 __all__ = ["write_demo", "run_and_write_demo", "tumble_snapshots", "COMPLETE_MARKERS"]
