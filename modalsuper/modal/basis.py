@@ -197,6 +197,49 @@ def effective_mass(model, phi):
     return gamma**2 / np.einsum("ij,ij->j", R, MR)
 
 
+def modes_up_to(solve, n_modes, f_max, max_modes):
+    """The eigenpairs of `solve`: ``n_modes`` of them, or all up to `f_max` Hz.
+
+    With `f_max`, ``solve(k)`` is called with k = 20, 40, ... (at most
+    `max_modes`) until its largest eigenvalue passes ``(2 pi f_max)^2``, and
+    the pairs above it are dropped. Shared by the serial eigen-solve and
+    `modalsuper.modal.slepc`.
+
+    Parameters
+    ----------
+    solve : callable
+        ``solve(k) -> (vals (k,), vecs (n, k))``, eigenvalues ascending.
+    n_modes : int or None
+    f_max : float or None
+        Used when `n_modes` is None, Hz.
+    max_modes : int
+
+    Returns
+    -------
+    vals, vecs
+
+    Raises
+    ------
+    InputError
+        `f_max` below the lowest elastic mode.
+    """
+    if n_modes is not None:
+        return solve(int(n_modes))
+    lam_max = (2 * np.pi * f_max) ** 2
+    k = min(20, max_modes)
+    while True:
+        vals, vecs = solve(k)
+        if vals[-1] > lam_max or k == max_modes:
+            break
+        k = min(2 * k, max_modes)
+    keep = vals <= lam_max
+    if not keep.any():
+        raise InputError(
+            f"f_max={f_max} Hz holds no elastic mode: the lowest is "
+            f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz"
+        )
+    return vals[keep], vecs[:, keep]
+
 @dataclass(frozen=True, eq=False)
 class ModalBasis:
     """Rigid and elastic modes of an `FEModel`.
@@ -371,23 +414,7 @@ class ModalBasis:
             return vals[order], vecs[:, order]
 
         t0 = time.perf_counter()
-        if n_modes is not None:
-            vals, vecs = solve(int(n_modes))
-        else:
-            lam_max = (2 * np.pi * f_max) ** 2
-            k = min(20, max_modes)
-            while True:
-                vals, vecs = solve(k)
-                if vals[-1] > lam_max or k == max_modes:
-                    break
-                k = min(2 * k, max_modes)
-            keep = vals <= lam_max
-            if not keep.any():
-                raise InputError(
-                    f"f_max={f_max} Hz holds no elastic mode: the lowest is "
-                    f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz"
-                )
-            vals, vecs = vals[keep], vecs[:, keep]
+        vals, vecs = modes_up_to(solve, n_modes, f_max, max_modes)
         timings["lanczos"] = time.perf_counter() - t0
         if "block_lanczos" not in info_extra:
             info_extra["arpack"] = {"n_solves": n_solves[0], "solve_s": solve_time[0]}

@@ -493,7 +493,7 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", co
         SLEPc did not converge, or the body has zero-energy motions besides H0.
     """
     from ..fem.model import Material, WHOLE_BODY
-    from .basis import ModalBasis, ModalError
+    from .basis import ModalBasis, ModalError, modes_up_to
 
     if (n_modes is None) == (f_max is None):
         raise InputError("give exactly one of n_modes and f_max")
@@ -619,21 +619,7 @@ def compute_basis(body, materials, material_index=None, *, assembler="numba", co
         return vals[order], V
 
     t0 = time.perf_counter()
-    if n_modes is not None:
-        vals, V = solve(int(n_modes))
-    else:
-        lam_max = (2 * np.pi * f_max) ** 2
-        k = min(20, max_modes)
-        while True:
-            vals, V = solve(k)
-            if vals[-1] > lam_max or k == max_modes:
-                break
-            k = min(2 * k, max_modes)
-        keep = vals <= lam_max
-        if not keep.any():
-            raise InputError(f"f_max={f_max} Hz holds no elastic mode: the lowest is "
-                             f"{np.sqrt(max(vals[0], 0)) / (2 * np.pi):.6g} Hz")
-        vals, V = vals[keep], V[:, keep]
+    vals, V = modes_up_to(solve, n_modes, f_max, max_modes)
     timings["slepc"] = time.perf_counter() - t0
     eps_info = {"iterations": int(eps.getIterationNumber()), "n_converged": int(eps.getConverged()),
                 "tol": rtol, "ncv": int(eps.getDimensions()[1])}
