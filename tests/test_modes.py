@@ -230,3 +230,25 @@ def test_f_max_reports_the_method_of_its_last_solve(slender_bar):
     assert b.n_modes == n_needed
     assert "ARPACK" in b.info["solver"] and "block_lanczos" not in b.info
     np.testing.assert_allclose(b.freq, ref.freq[:n_needed], rtol=1e-10)
+
+
+def test_modes_up_to_doubles_until_past_f_max_and_cuts():
+    """`modes_up_to` against a stand-in solver whose k-th eigenvalue is (2 pi k)^2 (k Hz)."""
+    from modalsuper.errors import InputError
+    from modalsuper.modal.basis import modes_up_to
+
+    asked = []
+
+    def solve(k):
+        asked.append(k)
+        f = np.arange(1, k + 1, dtype=float)
+        return (2 * np.pi * f) ** 2, np.tile(f, (3, 1))
+
+    vals, vecs = modes_up_to(solve, None, 50.5, 500)
+    assert asked == [20, 40, 80] and vals.size == 50 and vecs.shape == (3, 50)
+    asked.clear()
+    assert modes_up_to(solve, 7, None, 500)[0].size == 7 and asked == [7]
+    asked.clear()
+    assert modes_up_to(solve, None, 1e6, 30)[0].size == 30 and asked == [20, 30]  # capped
+    with pytest.raises(InputError, match=r"f_max=0.5 Hz holds no elastic mode: the lowest is 1 Hz"):
+        modes_up_to(solve, None, 0.5, 500)
