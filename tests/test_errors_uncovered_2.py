@@ -946,3 +946,22 @@ def test_a_sweep_point_that_is_not_toml():
     assert "E = 1000000.0" in dump_toml({"material": {"E": 1e6}})
     _raises(InputError, r"cannot write None \(NoneType\) as a TOML value", dump_toml,
             {"material": {"E": None}})
+
+
+def test_a_contact_flexibility_cache_file_that_cannot_be_written(bar, tmp_path, monkeypatch):
+    from modalsuper.contact import flexibility
+    from modalsuper.errors import CacheWarning
+
+    def full_disk(target):
+        raise OSError(28, "No space left on device")
+
+    B = np.zeros((bar.model.n_dofs, 1))
+    B[0, 0] = 1.0
+    ref = flexibility.contact_flexibility(bar.model, B)
+    monkeypatch.setattr(flexibility, "atomic_path", full_disk)
+    with pytest.warns(CacheWarning, match=r"contact-flexibility cache file .* could not be "
+                                          r"written \(\[Errno 28\] No space left on device\); "
+                                          r"the flexibility is not cached"):
+        G = flexibility.contact_flexibility(bar.model, B, cache=True, cache_dir=tmp_path)
+    np.testing.assert_array_equal(G, ref)                     # computed all the same
+    assert not list((tmp_path / "contact").glob("*.npz"))

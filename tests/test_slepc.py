@@ -329,3 +329,61 @@ def test_two_materials_in_process_reproduce_the_serial_basis():
     assert rel < FREQ_RTOL and s_elastic < ANGLE_TOL and s_rigid < ANGLE_TOL
     one = ModalBasis.compute(FEModel.from_body(body, MAT), n_modes=12)   # it matters
     assert np.max(np.abs(one.omega - ref.omega) / ref.omega) > 0.1
+
+
+def test_arguments_refused_before_petsc_is_imported(capsys):
+    """The catalogue's slepc entries that need no PETSc: each refused before any import."""
+    from modalsuper.cli.main import main
+    from modalsuper.errors import InputTypeError
+
+    body = box_mesh(1.0, 0.5, 0.5, n=(1, 1, 1), order=1)
+    for kw in ({}, dict(n_modes=2, f_max=10.0)):
+        with pytest.raises(InputError, match="give exactly one of n_modes and f_max"):
+            slepc.compute_basis(body, MAT, **kw)
+    for bad in (2.5, 0, -3):
+        with pytest.raises(InputError, match=rf"n_modes must be a positive integer, got {bad}"):
+            slepc.compute_basis(body, MAT, n_modes=bad)
+    with pytest.raises(InputTypeError, match="material must be a Material, got str"):
+        ModelSpec.from_body(body, "steel")
+    rc = main(["modes", "no-such-mesh.msh", "--solver", "slepc",
+               "--insert-box", "0", "0", "0", "1", "1", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--solver slepc takes a free body here" in err[0]
+
+
+@pytest.mark.mpi
+@needs_slepc
+def test_solver_failures_in_process(monkeypatch):
+    """SLEPc's own failures, in one process: no convergence in one restart, a body in two
+    pieces (6 more zero-energy motions), and a stiffness that does not vanish on the rigid
+    motions (each rank's assembly perturbed on its diagonal)."""
+    from types import SimpleNamespace
+
+    import scipy.sparse as sp
+
+    from modalsuper import tolerances
+    from modalsuper.modal.basis import ModalError
+
+    body = box_mesh(1.0, 0.37, 0.23, n=(4, 2, 2), order=2)
+    monkeypatch.setattr(tolerances, "SLEPC_MAX_IT", 1)
+    with pytest.raises(ModalError, match=r"SLEPc converged \d+ of 12 eigenpairs in"):
+        slepc.compute_basis(body, MAT, n_modes=12, tol_eig=1e-300)   # unreachable
+    monkeypatch.undo()
+
+    from modalsuper.geometry.body import Body
+
+    two = Body(np.vstack([body.points, body.points + [2.0, 0.0, 0.0]]),
+               np.vstack([body.cells, body.cells + body.n_points]))
+    with pytest.raises(ModalError, match=r"6 elastic eigenvalue\(s\) are near zero besides"):
+        slepc.compute_basis(two, MAT, n_modes=8)
+
+    real = FEModel.from_body.__func__
+
+    def stiff_on_its_diagonal(cls, b, material, **kw):
+        m = real(cls, b, material, **kw)
+        return SimpleNamespace(K=m.K + 1e-3 * abs(m.K).max() * sp.identity(m.K.shape[0]),
+                               M=m.M)
+
+    monkeypatch.setattr(FEModel, "from_body", classmethod(stiff_on_its_diagonal))
+    with pytest.raises(ModalError, match="the stiffness matrix is inconsistent"):
+        slepc.compute_basis(body, MAT, n_modes=4)
