@@ -153,10 +153,12 @@ def test_horse_h015_insert(horse15_insert):
     check_animal(horse15_insert, insert=DEFAULT_INSERT_BOX)
 
 
+@pytest.mark.slow    # meshes the horse twice more (about 9 s); h = 0.15 runs by default
 def test_horse_h010(horse10):
     check_animal(horse10)
 
 
+@pytest.mark.slow
 def test_horse_h010_insert(horse10_insert):
     check_animal(horse10_insert, insert=DEFAULT_INSERT_BOX)
 
