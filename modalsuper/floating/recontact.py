@@ -184,12 +184,22 @@ class _Gaps:
         q = fr.q_start * c + np.divide(fr.qd_start * s, w, out=fr.qd_start * tau, where=w > 0)
         qd = fr.qd_start * c - fr.q_start * w * s
         R, Om = fr.rotation.at([tau])
-        Phi = self.Phi[live]
-        Ry = (self.r[live] + Phi @ q) @ R[0].T
+        u, ud = self._elastic(q, qd, live)
+        Ry = (self.r[live] + u) @ R[0].T
         g = (Ry + fr.com([t])[0]) @ self.n - self.d
-        gd = (np.cross(Om[0], Ry) + (Phi @ qd) @ R[0].T + fr.com_velocity) @ self.n
+        gd = (np.cross(Om[0], Ry) + ud @ R[0].T + fr.com_velocity) @ self.n
         self.count += 1
         return g, gd
+
+    def _elastic(self, q, qd, live):
+        """Body-frame elastic displacement and velocity of the nodes `live`, (n, 3) each.
+
+        One matrix product of the (3 n, N) rows with [q q']: a stacked (3, N) @ (N,)
+        product per node was most of a return search's time."""
+        P = self.Phi if isinstance(live, slice) else self.Phi[live]
+        uv = P.reshape(-1, P.shape[-1]) @ np.column_stack([q, qd])
+        uv = uv.reshape(P.shape[0], 3, 2)
+        return uv[..., 0], uv[..., 1]
 
     def lowest(self, t):
         g, _ = self(t)
@@ -244,10 +254,10 @@ class _CoupledGaps(_Gaps):
 
     def __call__(self, t, live=slice(None)):
         R, Om, q, qd, c = self._state(t)
-        Phi = self.Phi[live]
-        Ry = (self.r[live] + Phi @ q) @ R.T
+        u, ud = self._elastic(q, qd, live)
+        Ry = (self.r[live] + u) @ R.T
         g = (Ry + c) @ self.n - self.d
-        gd = (np.cross(Om, Ry) + (Phi @ qd) @ R.T + self.fr.com_velocity) @ self.n
+        gd = (np.cross(Om, Ry) + ud @ R.T + self.fr.com_velocity) @ self.n
         self.count += 1
         return g, gd
 

@@ -409,7 +409,9 @@ class FloatingResponse:
         """
         t = self._times(t)
         q, qd = self._elastic_exact(t, (0, 1))
-        h = np.einsum("it,kij,jt->tk", q, self._G, qd)
+        # (G_k q') first, then the sum with q: O(3 n^2 n_t), where the three-operand einsum
+        # without a contraction order looped over all four indices at once
+        h = np.einsum("it,kit->tk", q, np.tensordot(self._G, qd, axes=(2, 0)))
         R, _ = self.rotation.at(t - self.t_start)
         return np.einsum("tij,tj->ti", R, h)
 
