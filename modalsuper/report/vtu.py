@@ -35,6 +35,11 @@ def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
     the frequency in Hz to 6 digits: VTU keeps no field data through meshio,
     so the name carries it). In ParaView, "Warp By Vector" on a mode and an
     animation of the scale factor shows it moving.
+
+    The arrays are written uncompressed (base64 binary): zlib shrank the
+    demo's mode shapes by 9 % only (float64 mantissas do not compress) and
+    took about 0.75 s of the 0.85 s a 100-mode file of 11 510 nodes costs to
+    write (meshio, measured on the demo's body.vtu).
     """
     import meshio
 
@@ -55,5 +60,5 @@ def write_modes_vtu(body, basis, path, *, rigid: bool = True) -> Path:
     ctype = "tetra" if body.order == 1 else "tetra10"
     mesh = meshio.Mesh(np.asarray(body.points), [(ctype, np.asarray(body.cells))], point_data=data)
     with atomic_path(path) as tmp:  # renamed into place when complete
-        meshio.write(tmp, mesh, file_format="vtu")
+        meshio.write(tmp, mesh, file_format="vtu", compression=None)
     return path
