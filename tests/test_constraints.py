@@ -138,3 +138,37 @@ def test_validation_errors():
         FEModel.from_body(everything, MAT, constraint=RigidInsert(region="all"))
     with pytest.raises(TypeError, match="constraint must be a RigidInsert"):
         FEModel.from_body(BODY, MAT, constraint="insert")
+
+
+def test_a_model_with_an_insert_survives_pickling_frozen_as_built():
+    """FEModel.__reduce__ and Body.__reduce__ (the demo sends a variant's run between
+    processes): the same matrices, maps and insert; every array and map read-only again;
+    the cache of derived matrices not carried over."""
+    import pickle
+    from types import MappingProxyType
+
+    body = BODY.with_landmarks(nose=(0.1, 0.2, 0.3)).with_node_sets(patch=[0, 3, 5])
+    model = FEModel.from_body(body, {"insert": BLOCK, "flesh": MAT},
+                              constraint=RigidInsert("insert", free=("x", "rz")))
+    model.reduced()                                   # fills model._cache
+    copy = pickle.loads(pickle.dumps(model))
+    for name in ("K", "M", "T"):
+        a, b = getattr(model, name), getattr(copy, name)
+        assert (a != b).nnz == 0 and a.shape == b.shape, name
+        assert not any(x.flags.writeable for x in (b.data, b.indices, b.indptr)), name
+    assert copy.constraint == model.constraint and copy.assembler == model.assembler
+    assert isinstance(copy.materials, MappingProxyType) and dict(copy.materials) == dict(
+        model.materials)
+    np.testing.assert_array_equal(copy.material_index, model.material_index)
+    assert not copy.material_index.flags.writeable and not copy.curved.flags.writeable
+    assert copy._cache == {}
+    b = copy.body
+    np.testing.assert_array_equal(b.points, body.points)
+    np.testing.assert_array_equal(b.cells, body.cells)
+    assert not b.points.flags.writeable and not b.cells.flags.writeable
+    for name in ("regions", "landmarks", "node_sets"):
+        got, want = getattr(b, name), getattr(body, name)
+        assert isinstance(got, MappingProxyType) and set(got) == set(want), name
+        for k in want:
+            np.testing.assert_array_equal(got[k], want[k])
+            assert not got[k].flags.writeable, (name, k)

@@ -249,6 +249,17 @@ def _freeze(A):
     return A
 
 
+def _unpickle_model(body, K, M, materials, material_index, constraint, T, curved, assembler):
+    """The `FEModel` of `FEModel.__reduce__`: its maps and arrays read-only as built."""
+    for a in (material_index, curved):
+        if a is not None:
+            a.setflags(write=False)
+    return FEModel(body=body, K=_freeze(K), M=_freeze(M),
+                   materials=MappingProxyType(materials), material_index=material_index,
+                   constraint=constraint, T=None if T is None else _freeze(T), curved=curved,
+                   assembler=assembler)
+
+
 def _assemble_numba(body, lam, mu, rho, curved):
     tab = asm.reference_tables(body.order)
     cells = np.ascontiguousarray(body.cells, dtype=np.int64)
@@ -365,6 +376,18 @@ class FEModel:
         return cls(body=body, K=_freeze(K), M=_freeze(M), materials=materials,
                    material_index=index, constraint=constraint, T=T, curved=curved,
                    assembler=assembler)
+
+    def __reduce__(self):
+        """Pickled without its cache of derived matrices; the copy is frozen again.
+
+        So a model can be sent to another process (the demo computes its two
+        variants side by side); the read-only materials map and the read-only
+        arrays, which pickle would store as a plain dict and writeable arrays,
+        are restored by `_unpickle_model`.
+        """
+        return (_unpickle_model, (self.body, self.K, self.M, dict(self.materials),
+                                  self.material_index, self.constraint, self.T, self.curved,
+                                  self.assembler))
 
     # -- sizes and rigid-body data ------------------------------------------------
     @property

@@ -161,6 +161,15 @@ class Body:
         object.__setattr__(self, "node_sets", node_sets)
         object.__setattr__(self, "landmarks", landmarks)
 
+    def __reduce__(self):
+        """Pickled as its constructor's arguments: a copy is checked and frozen again.
+
+        (The named maps are read-only views, which pickle cannot store, and
+        unpickled arrays would come back writeable.)
+        """
+        return (Body, (self.points, self.cells, dict(self.regions), dict(self.landmarks),
+                       dict(self.node_sets)))
+
     # -- derived quantities -------------------------------------------------
     @property
     def order(self) -> int:
