@@ -60,35 +60,35 @@ def test_an_interrupted_demo_leaves_no_summary_or_report(tmp_path, monkeypatch):
         ["notes.txt"]
 
 
-def _slow_figure():
+def _slow_variant(variant, config, **kwargs):
     import time
 
+    if variant == "free":                     # the main process's variant fails at once
+        raise KeyboardInterrupt
     time.sleep(60)
     raise RuntimeError("never reached: the worker is stopped first")
 
 
-def test_a_failing_variant_stops_the_figure_worker_of_the_one_before(tmp_path, monkeypatch):
-    """run_and_write_demo draws the first variant's figures while the second runs; when the
-    second fails, that worker is stopped (not left drawing into a folder that is removed)."""
-    from modalsuper.report.figure_pool import start_figures
+def test_a_failing_variant_stops_the_worker_of_the_other(tmp_path, monkeypatch):
+    """run_and_write_demo computes the constrained horse in a forked worker while it
+    computes the free one; when that fails, the worker is stopped (not left writing into a
+    folder that is removed), and nothing of the run is left."""
+    from modalsuper.workflows._forked import ForkedCall
 
-    procs = []
+    calls = []
 
-    def fake_start(runs, fig_dir, workers=None):
-        job = start_figures([("slow.png", _slow_figure, (), {}), ("b.png", _slow_figure, (), {})],
-                            fig_dir, workers=1)
-        procs.extend(p for p, _ in job._procs)
-        return job, None
+    class Recorded(ForkedCall):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.proc = self._proc                   # cancel() lets go of it
+            calls.append(self)
 
-    def fake_run(variant, config, **kwargs):
-        if variant == "free":
-            raise KeyboardInterrupt
-        return SimpleNamespace()
-
-    monkeypatch.setattr(demo_output, "_start_figures", fake_start)
-    monkeypatch.setattr(demo_output, "run_variant", fake_run)
+    monkeypatch.setattr(demo_output, "ForkedCall", Recorded)
+    monkeypatch.setattr(demo_output, "run_variant", _slow_variant)
     with pytest.raises(KeyboardInterrupt):
         demo_output.run_and_write_demo(out_dir=tmp_path / "out")
-    assert len(procs) == 1 and not procs[0].is_alive() and procs[0].exitcode < 0  # terminated
+    assert len(calls) == 1 and calls[0].forked
+    proc = calls[0].proc
+    assert not proc.is_alive() and proc.exitcode < 0                # terminated
     assert [p.name for p in (tmp_path / "out").iterdir() if not p.name.startswith(".")] == []
     assert not any(p.name.startswith(".modalsuper-staging") for p in (tmp_path / "out").iterdir())

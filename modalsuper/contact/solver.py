@@ -71,6 +71,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from .. import tolerances as tol
+from .._threads import one_blas_thread
 from ..geometry.validate import boundary_nodes
 from ..loads import ForceHistories
 from ..validation import real_number
@@ -235,7 +236,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         t_end = float(t_end)
         if not (np.isfinite(t_end) and t_end > 0):
             raise InputError(f"t_end must be a finite time > 0 in s, got {t_end!r}")
-    with _one_blas_thread():   # blocks of a few hundred: threads cost more than they give
+    with one_blas_thread():   # blocks of a few hundred: threads cost more than they give
         return _solve_contact(basis, wall, model, t_end, backend, max_steps, cache, cache_dir,
                               q_init, qd_init, offset)
 
@@ -460,21 +461,6 @@ def _choose_step(wall, Gc, Wc, omega_all, n_r, t_est, step_scale=1.0):
                        f"{rho:.3g}); the residual flexibility may be missing modes")
 
 
-def _one_blas_thread():
-    """Limit BLAS to one thread while stepping, where threadpoolctl is installed.
-
-    The per-step LCP factors and solves blocks of a few hundred unknowns; on a
-    loaded 2-core machine two OpenBLAS threads made each Cholesky 7-8 times
-    slower (22-25 ms against 3 ms for 300 unknowns).
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - an optional speed-up
-        import contextlib
-        return contextlib.nullcontext()
-    return threadpool_limits(1, user_api="blas")
-
-
 def _modal_state(name, x, n):
     x = np.asarray(x, dtype=np.float64)
     if x.shape != (n,) or not np.all(np.isfinite(x)):
@@ -519,7 +505,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     factors = {}                          # Cholesky factors of D per active set
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()
-    with _one_blas_thread():   # blocks of a few hundred: threads cost more than they give
+    with one_blas_thread():   # blocks of a few hundred: threads cost more than they give
         q = q_init.copy()
         v = qd_init.copy()
         t = 0.0

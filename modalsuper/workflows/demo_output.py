@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._threads import one_blas_thread
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_rigid, write_signals
 from ..errors import InputError
 from ..report.markdown import write_report
@@ -30,6 +31,7 @@ from ..report.vtu import write_modes_vtu
 from .animate import ModalMotion, SwitchedMotion, lowest_excited_mode, write_motion
 from .demo import DEFAULT, T_MIN, VARIANTS, run_variant
 from .demo_tumbling import _angle_deg, _com_velocity
+from ._forked import ForkedCall
 from .motion import rigid_record
 
 __all__ = ["write_demo", "run_and_write_demo", "tumble_snapshots", "COMPLETE_MARKERS"]
@@ -300,41 +302,91 @@ def write_demo(runs, out_dir, config=DEFAULT, *, figures=True, progress=None) ->
     return summary
 
 
-def _write_files(runs, out, config, figures, started=(), early=()):
+#: The mode-shape file of each variant.
+_VTU_NAMES = {"constrained": "body.vtu", "free": "body_free.vtu"}
+
+
+class _Drawn:
+    """Figures a variant worker has drawn, with a `FigureJob`'s interface for `_collect_figures`."""
+
+    def __init__(self, written, errors, notes, seconds, workers):
+        self._result = (written, errors)
+        self.notes, self.seconds, self.workers = notes, seconds, workers
+
+    def wait(self):
+        return self._result
+
+
+def _write_variant(r, v, out, config, figures):
+    """The files of variant `v` that need its objects: its VTU and its motion (summary entry).
+
+    The VTU's time is the variant's ``export`` stage (added to its total)."""
+    ts = time.perf_counter()
+    write_modes_vtu(r.body, r.basis, out / _VTU_NAMES[v])
+    tv = r.summary["timings_s"]
+    tv["export"] = time.perf_counter() - ts
+    tv["total"] = tv["total"] + tv["export"]
+    try:
+        return _motion(r, v, out, config, pictures=figures)
+    except ImportError as exc:  # matplotlib or imageio missing: the series alone
+        log.warning("[%s] motion pictures not written (%s)", v, exc)
+        return dict(_motion(r, v, out, config, pictures=False),
+                    note=f"no strip or video: {exc}")
+
+
+def _variant_worker(v, config, out, cache, cache_dir, figures, progress):
+    """Variant `v` computed and written (VTU, motion, figures): (run, motion entry, figures).
+
+    What `run_and_write_demo` runs in a forked process beside the other variant;
+    the figures are drawn here after the motion, one after the other (this
+    process is the worker)."""
+    r = run_variant(v, config, cache=cache, cache_dir=cache_dir, progress=progress)
+    job, note = _start_figures({v: r}, out / "figures", workers=0) if figures else \
+        (None, "disabled")
+    motion = _write_variant(r, v, out, config, figures)
+    if job is None:
+        return r, motion, (None, note)
+    written, errors = job.wait()
+    return r, motion, (_Drawn(written, errors, job.notes, job.seconds, 1), note)
+
+
+def _write_files(runs, out, config, figures, pending=None, t_start=None):
     """Every file of `write_demo` into the folder `out` (the run's staging tree): the summary.
 
-    `started`: figure jobs already running (`_start_figures`) for the variants in
-    `early`; the others' figures are started here.
+    `pending`: variant -> `ForkedCall` of `_variant_worker` for the variants
+    computed and written by a worker process; they are waited for after this
+    process has written its own variants' VTU and motion, before the HDF5
+    file (which holds every variant). `t_start`: the `time.perf_counter` at
+    which the run began (``timings_s.run``, the wall time up to the summary).
     """
     t0 = time.perf_counter()
-    # the figures are drawn by worker processes while this process writes the rest
-    jobs = list(started or ())
-    if figures:
-        rest = {v: r for v, r in runs.items() if v not in (early or ())}
-        if rest:
-            jobs.append(_start_figures(rest, out / "figures", workers=_LAST_WORKERS))
-    else:
-        jobs = [(None, "disabled")]
-    for v, fname in (("constrained", "body.vtu"), ("free", "body_free.vtu")):
-        ts = time.perf_counter()
-        write_modes_vtu(runs[v].body, runs[v].basis, out / fname)
-        tv = runs[v].summary["timings_s"]
-        tv["export"] = time.perf_counter() - ts
-        tv["total"] = tv["total"] + tv["export"]
-    t1 = time.perf_counter()
-    _write_h5(runs, out / "results.h5")
-    t2 = time.perf_counter()
+    pending = dict(pending or {})
+    own = [v for v in VARIANTS if v not in pending]
+    # this process's variants' figures are drawn by a worker while it writes the rest
+    jobs = {}
+    if figures and own:
+        jobs[own[0]] = _start_figures({v: runs[v] for v in own}, out / "figures",
+                                      workers=_LAST_WORKERS)
+    elif not figures:
+        jobs[own[0] if own else VARIANTS[0]] = (None, "disabled")
     motion = {}
-    for v in VARIANTS:
-        try:
-            motion[v] = _motion(runs[v], v, out, config, pictures=figures)
-        except ImportError as exc:  # matplotlib or imageio missing: the series alone
-            log.warning("[%s] motion pictures not written (%s)", v, exc)
-            motion[v] = dict(_motion(runs[v], v, out, config, pictures=False),
-                             note=f"no strip or video: {exc}")
+    t_vtu = t_motion = 0.0
+    for v in own:
+        ts = time.perf_counter()
+        motion[v] = _write_variant(runs[v], v, out, config, figures)
+        t_vtu += runs[v].summary["timings_s"]["export"]
+        t_motion += time.perf_counter() - ts - runs[v].summary["timings_s"]["export"]
+    t1 = time.perf_counter()
+    for v, call in pending.items():
+        runs[v], motion[v], job = call.wait()
+        if figures:
+            jobs[v] = job
+    t2 = time.perf_counter()
+    _write_h5(runs, out / "results.h5")
     t3 = time.perf_counter()
-    # the jobs are in variant order, each job's files in task order: the report's order
-    fig_files, fig_note, fig_seconds, fig_workers = _collect_figures(jobs)
+    # in variant order, each job's files in task order: the report's order
+    fig_files, fig_note, fig_seconds, fig_workers = _collect_figures(
+        [jobs[v] for v in VARIANTS if v in jobs])
     t4 = time.perf_counter()
     c = runs["constrained"]
     summary = dict(
@@ -347,20 +399,24 @@ def _write_files(runs, out, config, figures, started=(), early=()):
                       wall=config.wall,
                       window=config.window),
         variants={v: runs[v].summary for v in VARIANTS},
-        figures=fig_files, figures_note=fig_note, motion=motion,
+        figures=fig_files, figures_note=fig_note, motion={v: motion[v] for v in VARIANTS},
         timings_s={},
     )
     tables = {v: runs[v].table for v in VARIANTS}
-    summary["timings_s"]["write"] = time.perf_counter() - t0
-    # the figures are drawn meanwhile: write_figures is their own wall time (the slowest
-    # worker), write_figures_wait what was left of it after the motion
-    summary["timings_s"].update(write_vtu=t1 - t0, write_h5=t2 - t1, write_motion=t3 - t2,
+    # the writes of this process; the worker's variants' VTU is in their export stage, and
+    # their motion and figures were written by the worker (write_motion, write_figures: the
+    # drawing time of every figure process, summed; write_figures_wait: what was left of it
+    # after this process's own writing; variant_worker_wait: the wait for the worker)
+    summary["timings_s"].update(write=time.perf_counter() - t0 - (t2 - t1), write_vtu=t_vtu,
+                                write_h5=t3 - t2, write_motion=t_motion,
                                 write_figures=fig_seconds, write_figures_wait=t4 - t3,
-                                figure_workers=fig_workers)
+                                figure_workers=fig_workers, variant_worker_wait=t2 - t1)
     # the variants' totals include their VTU export (write_vtu): count it once
     summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
                                          for v in VARIANTS) + summary["timings_s"]["write"]
                                      - summary["timings_s"]["write_vtu"])
+    if t_start is not None:
+        summary["timings_s"]["run"] = time.perf_counter() - t_start
     summary = jsonable(summary)
     write_report(summary, tables, out)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1))
@@ -369,13 +425,20 @@ def _write_files(runs, out, config, figures, started=(), early=()):
 
 def run_and_write_demo(config=DEFAULT, out_dir="demo-out", *, cache=True, cache_dir=None,
                        figures=True, progress=None):
-    """`run_demo` and `write_demo` in one, each variant's figures drawn while the next runs.
+    """`run_demo` and `write_demo` in one, the two variants computed side by side.
 
-    The output is that of `write_demo` (same files, manifest last). As soon as a
-    variant is computed its figures are handed to a forked worker process
-    (`modalsuper.report.figure_pool`), which draws them into the run's staging
-    folder while this process computes the next variant; the last variant's
-    figures are drawn by up to two workers while this process writes the rest.
+    The output is that of `write_demo` (same files, manifest last). The
+    constrained horse is computed in a forked worker process
+    (`modalsuper.workflows._forked.ForkedCall`), which also writes its VTU,
+    its motion and its figures into the run's staging folder, while this
+    process computes the free horse (the longer of the two: the tumble) and
+    writes its files, its figures drawn by one more worker meanwhile. Where
+    ``fork`` is not available the constrained horse is computed after the
+    free one, in this process. BLAS runs one thread per process
+    (`modalsuper._threads.one_blas_thread`: the products are small, and the
+    two processes share the cores). ``summary.json`` ``timings_s`` holds the
+    stages of each process: ``total`` sums them (more than the wall time),
+    ``run`` is the wall time of this function.
 
     Parameters
     ----------
@@ -389,7 +452,8 @@ def run_and_write_demo(config=DEFAULT, out_dir="demo-out", *, cache=True, cache_
     Returns
     -------
     runs : dict
-        As `run_demo` returns it.
+        As `run_demo` returns it (the constrained horse's `VariantRun` came
+        back pickled from the worker).
     summary : dict
         As `write_demo` returns it.
 
@@ -398,28 +462,26 @@ def run_and_write_demo(config=DEFAULT, out_dir="demo-out", *, cache=True, cache_
     InputError
         `out_dir` cannot take the output (`check_run_output`), before any work.
     """
+    t0 = time.perf_counter()
     say = progress or (lambda m: None)
     out = check_run_output(out_dir)
     for name in COMPLETE_MARKERS:
         (out / name).unlink(missing_ok=True)
     settings = json.dumps(jsonable(asdict(config)), indent=1, sort_keys=True)
-    runs, started, early = {}, [], []
-    with RunOutput(out, scene_text=settings, info=dict(command="modalsuper demo")) as run_out:
+    runs = {}
+    first, last = VARIANTS[0], VARIANTS[-1]
+    with RunOutput(out, scene_text=settings, info=dict(command="modalsuper demo")) as run_out, \
+            one_blas_thread():     # small products, and two processes on the cores
         with run_out.tree() as stage:
+            worker = ForkedCall(_variant_worker, first, config, stage, cache, cache_dir,
+                                figures, progress)
             try:
-                for v in VARIANTS:
-                    runs[v] = run_variant(v, config, cache=cache, cache_dir=cache_dir,
-                                          progress=progress)
-                    if figures and v != VARIANTS[-1]:
-                        started.append(_start_figures({v: runs[v]}, stage / "figures",
-                                                      workers=1))
-                        early.append(v)
-                summary = _write_files(runs, stage, config, figures, started=started,
-                                       early=early)
-            except BaseException:       # no worker goes on drawing into a folder that goes
-                for job, _ in started:
-                    if job is not None:
-                        job.cancel()
+                runs[last] = run_variant(last, config, cache=cache, cache_dir=cache_dir,
+                                         progress=progress)
+                summary = _write_files(runs, stage, config, figures, pending={first: worker},
+                                       t_start=t0)
+            except BaseException:       # no worker goes on writing into a folder that goes
+                worker.cancel()
                 raise
     _said(say, out, summary, figures, run_out)
     return runs, summary
