@@ -47,7 +47,8 @@ TARGETS = {("cold", "wall"): 60.0, ("second", "wall"): 15.0, ("quick", "wall"): 
 #: Stage columns, in pipeline order (each variant's, summed), then the writes.
 STAGES = ("body", "assemble", "modes", "contact", "response", "tumbling", "spectra",
           "conservation", "export")
-WRITES = ("write_vtu", "write_h5", "write_motion", "write_figures", "write_figures_wait", "write")
+WRITES = ("write_vtu", "write_h5", "write_motion", "write_figures", "write_figures_wait",
+          "variant_worker_wait", "run", "write")
 
 
 def run_demo(kind, quick, env, out_root):
@@ -70,7 +71,9 @@ def run_demo(kind, quick, env, out_root):
     for k, v in s["timings_s"].items():      # the writes, and any stage added later
         if k != "total" and isinstance(v, (int, float)):
             row[k] = v
-    row["startup"] = wall - row["total"]      # interpreter, imports, argument checks
+    # interpreter, imports, argument checks, the manifest: the process's wall time less that
+    # of run_and_write_demo (`run`; the variants run side by side, so `total` sums more)
+    row["startup"] = wall - s["timings_s"].get("run", row["total"])
     row["cache_hit"] = all(v.get("basis_cache_hit") for v in s["variants"].values())
     row["load1"] = load
     return row
@@ -191,7 +194,8 @@ def main(argv=None):
     for kind in ("second", "quick"):
         if (kind, "total") in rng:
             tot = rng[kind, "total"][1]
-            parts = {q: rng[kind, q][1] for q in (*STAGES, *WRITES[:-1]) if (kind, q) in rng}
+            work = (*STAGES, "write_vtu", "write_h5", "write_motion", "write_figures")
+            parts = {q: rng[kind, q][1] for q in work if (kind, q) in rng}
             top = sorted(parts.items(), key=lambda kv: -kv[1])[:5]
             shares.append(f"- {kind} (median total {tot:.1f} s): " + ", ".join(
                 f"{q} {v:.2f} s ({100 * v / tot:.0f} %)" for q, v in top))
@@ -209,9 +213,11 @@ def main(argv=None):
     md = ["# `modalsuper demo`: run times by stage", "",
           f"Measured {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC at commit {commit} with "
           f"`{cmd.strip()}`.", "", head, "",
-          "Seconds. `wall`: the whole process (start-up and imports included); `total`: the sum "
-          "of the stages in summary.json; stages summed over the two variants; `load1`: the "
-          "machine's 1-minute load average before the run (2 cores; above 2 the run shared them).",
+          "Seconds. `wall`: the whole process (start-up and imports included); `run`: the wall "
+          "time of `run_and_write_demo` (`startup` is `wall - run`); `total`: the sum of the "
+          "stages in summary.json, both processes (the two variants run side by side, so it is "
+          "more than `run`); stages summed over the two variants; `load1`: the machine's "
+          "1-minute load average before the run (2 cores; above 2 the run shared them).",
           "", *lines, "", *([f"Stopped early: {failure.splitlines()[0]}", ""] if failure else []),
           "## Ranges and targets (warm-ups left out)", "", *summary, "",
           "Largest stages (medians):", "", *shares, ""]

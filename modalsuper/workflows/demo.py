@@ -151,7 +151,18 @@ Written, with every other file of the demo, by
         kind}]: the peaks only the rotation explains)}}), ``total`` (all
         sensors).
 ``timings_s``
-    ``total`` (s) of the whole demo, and ``write`` (report and files).
+    Seconds. ``run``: the wall time of `run_and_write_demo` (the two variants
+    run side by side, so it is less than the sum of the stages); ``total``:
+    the variants' stages and this process's writing, summed; ``write`` (this
+    process's writing of the report and files, the wait for the worker left
+    out), ``write_vtu``, ``write_h5``, ``write_motion`` (the variants written
+    here: the free horse's with `run_and_write_demo`, whose worker process
+    writes the constrained horse's; its VTU is in that variant's
+    ``export``, its motion's time in ``motion.constrained.timings_s``),
+    ``write_figures`` (the drawing time of the
+    figure processes, summed), ``write_figures_wait`` (what this process
+    waited for them), ``variant_worker_wait`` (what it waited for the
+    worker's variant after its own) and ``figure_workers``.
 ``figures``
     File names under ``figures/`` (empty when `modalsuper.report.plot` is not
     available; ``figures_note`` says why).
