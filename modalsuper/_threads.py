@@ -6,15 +6,18 @@ products of a few hundred modes. On this project's 2-core machines
 OpenBLAS's second thread made them slower, not faster: a 300-unknown
 Cholesky 7-8 times (22-25 ms against 3 ms, at load), and the demo's tumbling
 stage 9.8 s against 6.1 s with one thread (``OPENBLAS_NUM_THREADS=1``,
-warm full demo, 2026-12-22). The demo also runs two processes side by side,
-one per core.
+warm full demo, 2026-12-22), and the horse-wall scene of the tests 6.7-7.4 s
+against 4.3-4.8 s. The demo also runs two processes side by side, one per
+core. `run_scene`, `animate_scene` and `run_and_write_demo` run with one
+thread; the eigen-solve alone (`modalsuper modes`) keeps the BLAS default.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 
-__all__ = ["one_blas_thread"]
+__all__ = ["one_blas_thread", "blas_one_thread_call"]
 
 
 def one_blas_thread():
@@ -36,3 +39,22 @@ def one_blas_thread():
     except ImportError:  # pragma: no cover - a dependency; an optional speed-up
         return contextlib.nullcontext()
     return threadpool_limits(1, user_api="blas")
+
+
+def blas_one_thread_call(fn):
+    """Decorator: `fn` runs inside `one_blas_thread` (the scene and demo workflows).
+
+    Examples
+    --------
+    >>> @blas_one_thread_call
+    ... def f(x):
+    ...     return 2 * x
+    >>> f(3)
+    6
+    """
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with one_blas_thread():
+            return fn(*args, **kwargs)
+
+    return wrapper

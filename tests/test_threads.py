@@ -21,3 +21,26 @@ def test_blas_runs_one_thread_inside_and_its_setting_comes_back():
     after = {p["filepath"]: p["num_threads"] for p in threadpoolctl.threadpool_info()
              if p["user_api"] == "blas"}
     assert after == before
+
+
+def test_the_scene_workflows_run_with_one_blas_thread(monkeypatch):
+    """run_scene and animate_scene are wrapped (blas_one_thread_call): seen from inside."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from modalsuper.workflows import animate, run
+
+    np.ones((2, 2)) @ np.ones((2, 2))
+    if max(p["num_threads"] for p in threadpoolctl.threadpool_info()
+           if p["user_api"] == "blas") == 1:
+        pytest.skip("BLAS already runs one thread here: nothing to limit")
+    seen = []
+
+    def spy(*args, **kwargs):
+        seen.append({p["num_threads"] for p in threadpoolctl.threadpool_info()
+                     if p["user_api"] == "blas"})
+        raise RuntimeError("stop here")
+
+    monkeypatch.setattr(run, "check_run", spy)     # the first thing both workflows call
+    for call in (lambda: run.run_scene(None), lambda: animate.animate_scene(None, ".")):
+        with pytest.raises(RuntimeError, match="stop here"):
+            call()
+    assert seen == [{1}, {1}]

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._threads import blas_one_thread_call
 from ..errors import InputError, InputFileError, InputTypeError
 from ..report.motion import MotionFrames, Wall, nice_scale, write_series, write_strip, write_video
 from ..response.modal import check_times, modal_response
@@ -461,6 +462,7 @@ def check_animate_source(path) -> Path:
     return resolve_scene(path)
 
 
+@blas_one_thread_call
 def animate_scene(scene, out_dir, *, name=None, n_frames=40, fps=10.0, scale=None, cache=True,
                   cache_dir=None, progress=None) -> dict:
     """Run a scene's body, modes and load, and write its motion (`write_motion`).
@@ -482,6 +484,11 @@ def animate_scene(scene, out_dir, *, name=None, n_frames=40, fps=10.0, scale=Non
     dict
         As `write_motion`, plus ``mode`` (number and Hz of the lowest excited
         mode) and ``timings_s`` with ``body``, ``modes`` and ``load``.
+
+    Notes
+    -----
+    Runs with BLAS at one thread (`modalsuper._threads.one_blas_thread`: its
+    products are small, and a second OpenBLAS thread made them slower).
     """
     from ..modal.cache import get_basis
     from ..loads import ForceHistories

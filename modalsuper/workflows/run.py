@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._threads import blas_one_thread_call
 from ..conventions import QUANTITY_CODES
 from ..report.hdf5 import jsonable, write_contact, write_h5, write_rigid, write_signals
 from ..response.truncation import absolute_impulse, effective_force, truncation_report
@@ -331,6 +332,7 @@ def build_load(spec, model, basis, t_end):
     return loads.Load.build(body, spatial, spec["direction"], hist), None, None
 
 
+@blas_one_thread_call
 def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     """Run a `Scene`: body, FE model, modes (cached), load, sensor signals.
 
@@ -348,6 +350,11 @@ def run_scene(scene, *, cache=True, cache_dir=None, progress=None) -> RunResult:
     RunResult or None
         None only on the MPI ranks other than 0 of a ``[modes] solver = "slepc"`` run
         under ``mpiexec`` (rank 0 holds the basis and runs the rest).
+
+    Notes
+    -----
+    Runs with BLAS at one thread (`modalsuper._threads.one_blas_thread`: its
+    products are small, and a second OpenBLAS thread made them slower).
     """
 
     say = progress or (lambda m: None)
