@@ -35,33 +35,6 @@ def _solve3(A, b):
 
 
 @njit(**NJIT)
-def _inertia_and_h(q, S0, C1, C2, B, G):
-    """J(q) (3, 3) and H(q) (3, N): T = w.J w / 2 + w.H q' + q'.q' / 2."""
-    n = q.shape[0]
-    S = S0.copy()
-    for i in range(n):
-        for c in range(3):
-            for d in range(3):
-                S[c, d] += q[i] * (C1[i, c, d] + C1[i, d, c])
-        for j in range(n):
-            qq = q[i] * q[j]
-            for c in range(3):
-                for d in range(3):
-                    S[c, d] += qq * C2[i, j, c, d]
-    tr = S[0, 0] + S[1, 1] + S[2, 2]
-    J = -0.5 * (S + S.T)
-    for c in range(3):
-        J[c, c] += tr
-    H = B.copy()
-    for k in range(3):
-        for i in range(n):
-            if q[i] != 0.0:
-                for j in range(n):
-                    H[k, j] += q[i] * G[k, i, j]
-    return J, H
-
-
-@njit(**NJIT)
 def _contract(q, C2):
     """D_i = sum_j q_j C2_ij (N, 3, 3): the one pass over C2 that S(q) and the centrifugal
     force both need (S(q) = S0 + sum_i q_i (C1_i + C1_i^T + D_i))."""
@@ -79,7 +52,7 @@ def _contract(q, C2):
 
 @njit(**NJIT)
 def _inertia_h_from(q, D, S0, C1, B, G):
-    """J(q) and H(q) from D = `_contract`(q, C2) (as `_inertia_and_h`, one pass fewer)."""
+    """J(q) and H(q) from D = `_contract`(q, C2) (`_inertia_and_h` when D is known)."""
     n = q.shape[0]
     S = S0.copy()
     for i in range(n):
@@ -98,6 +71,12 @@ def _inertia_h_from(q, D, S0, C1, B, G):
                 for j in range(n):
                     H[k, j] += q[i] * G[k, i, j]
     return J, H
+
+
+@njit(**NJIT)
+def _inertia_and_h(q, S0, C1, C2, B, G):
+    """J(q) (3, 3) and H(q) (3, N): T = w.J w / 2 + w.H q' + q'.q' / 2."""
+    return _inertia_h_from(q, _contract(q, C2), S0, C1, B, G)
 
 
 @njit(**NJIT)
