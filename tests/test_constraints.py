@@ -151,6 +151,7 @@ def test_a_model_with_an_insert_survives_pickling_frozen_as_built():
     model = FEModel.from_body(body, {"insert": BLOCK, "flesh": MAT},
                               constraint=RigidInsert("insert", free=("x", "rz")))
     model.reduced()                                   # fills model._cache
+    model._cache["model_cache_hit"] = True            # as modalsuper.fem.cache sets it
     copy = pickle.loads(pickle.dumps(model))
     for name in ("K", "M", "T"):
         a, b = getattr(model, name), getattr(copy, name)
@@ -161,7 +162,7 @@ def test_a_model_with_an_insert_survives_pickling_frozen_as_built():
         model.materials)
     np.testing.assert_array_equal(copy.material_index, model.material_index)
     assert not copy.material_index.flags.writeable and not copy.curved.flags.writeable
-    assert copy._cache == {}
+    assert copy._cache == {"model_cache_hit": True}   # the derived matrices left behind
     b = copy.body
     np.testing.assert_array_equal(b.points, body.points)
     np.testing.assert_array_equal(b.cells, body.cells)
@@ -172,3 +173,18 @@ def test_a_model_with_an_insert_survives_pickling_frozen_as_built():
         for k in want:
             np.testing.assert_array_equal(got[k], want[k])
             assert not got[k].flags.writeable, (name, k)
+
+
+def test_a_basis_survives_pickling_read_only():
+    """ModalBasis.__setstate__: the arrays of an unpickled basis are read-only again."""
+    import pickle
+
+    from modalsuper.modal.basis import ModalBasis
+
+    basis = ModalBasis.compute(FEModel.from_body(box_mesh(1.0, 0.3, 0.2, n=(2, 1, 1), order=2),
+                                                 MAT), n_modes=4)
+    copy = pickle.loads(pickle.dumps(basis))
+    for name in ("omega", "phi", "phi0", "mode_numbers"):
+        np.testing.assert_array_equal(getattr(copy, name), getattr(basis, name))
+        assert not getattr(copy, name).flags.writeable, name
+    assert copy.rigid_labels == basis.rigid_labels and copy.info == basis.info

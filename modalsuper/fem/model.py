@@ -249,15 +249,19 @@ def _freeze(A):
     return A
 
 
-def _unpickle_model(body, K, M, materials, material_index, constraint, T, curved, assembler):
+def _unpickle_model(body, K, M, materials, material_index, constraint, T, curved, assembler,
+                    cache_hit=None):
     """The `FEModel` of `FEModel.__reduce__`: its maps and arrays read-only as built."""
     for a in (material_index, curved):
         if a is not None:
             a.setflags(write=False)
-    return FEModel(body=body, K=_freeze(K), M=_freeze(M),
-                   materials=MappingProxyType(materials), material_index=material_index,
-                   constraint=constraint, T=None if T is None else _freeze(T), curved=curved,
-                   assembler=assembler)
+    model = FEModel(body=body, K=_freeze(K), M=_freeze(M),
+                    materials=MappingProxyType(materials), material_index=material_index,
+                    constraint=constraint, T=None if T is None else _freeze(T), curved=curved,
+                    assembler=assembler)
+    if cache_hit is not None:
+        model._cache["model_cache_hit"] = cache_hit
+    return model
 
 
 def _assemble_numba(body, lam, mu, rho, curved):
@@ -378,7 +382,8 @@ class FEModel:
                    assembler=assembler)
 
     def __reduce__(self):
-        """Pickled without its cache of derived matrices; the copy is frozen again.
+        """Pickled without its cache of derived matrices (whether K and M came from the
+        model cache is kept: `modalsuper.fem.cache.model_cache_hit`); the copy is frozen again.
 
         So a model can be sent to another process (the demo computes its two
         variants side by side); the read-only materials map and the read-only
@@ -387,7 +392,8 @@ class FEModel:
         """
         return (_unpickle_model, (self.body, self.K, self.M, dict(self.materials),
                                   self.material_index, self.constraint, self.T, self.curved,
-                                  self.assembler))
+                                  self.assembler,
+                                  self._cache.get("model_cache_hit")))
 
     # -- sizes and rigid-body data ------------------------------------------------
     @property

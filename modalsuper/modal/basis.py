@@ -524,6 +524,12 @@ class ModalBasis:
             a.setflags(write=False)
             object.__setattr__(self, name, a)
 
+    def __setstate__(self, state):
+        """Unpickled (a basis sent between processes): its arrays read-only again."""
+        self.__dict__.update(state)
+        for name in ("omega", "phi", "phi0", "mode_numbers"):
+            getattr(self, name).setflags(write=False)
+
     # -- views ------------------------------------------------------------------
     @property
     def freq(self) -> np.ndarray:
