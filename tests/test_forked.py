@@ -30,6 +30,36 @@ def _returns_unpicklable():
     return _Unpicklable()
 
 
+class _NeedsTwo(Exception):
+    """An exception that pickles but does not unpickle (as scipy's ArpackNoConvergence)."""
+
+    def __init__(self, msg, extra):
+        super().__init__(msg)
+        self.extra = extra
+
+
+def _raises_needs_two():
+    raise _NeedsTwo("no convergence after 7 restarts", extra=[1, 2])
+
+
+class _Lost:
+    """A result that pickles but fails to unpickle in the caller."""
+
+    def __reduce__(self):
+        return (_refuse, ())
+
+
+def _refuse():
+    if os.environ.get("_FORKED_TEST_CHILD") != str(os.getpid()):
+        raise ValueError("refused outside the child")
+    return _Lost()
+
+
+def _returns_lost():
+    os.environ["_FORKED_TEST_CHILD"] = str(os.getpid())
+    return _Lost()
+
+
 def test_the_call_runs_in_a_child_and_its_result_comes_back():
     a = np.arange(200_000.0)                       # inherited, not pickled
     call = ForkedCall(_pid_and_sum, a)
@@ -73,3 +103,15 @@ def test_wait_twice_or_after_cancel_is_an_error():
     other.cancel()
     with pytest.raises(RuntimeError, match="cancelled or has already returned"):
         other.wait()
+
+
+def test_an_exception_that_does_not_unpickle_comes_back_as_its_traceback():
+    with pytest.raises(RuntimeError, match=r"(?s)_raises_needs_two failed.*_NeedsTwo: no "
+                                           r"convergence after 7 restarts"):
+        ForkedCall(_raises_needs_two).wait()
+
+
+def test_a_result_that_does_not_unpickle_here_is_a_runtime_error():
+    with pytest.raises(RuntimeError, match=r"_returns_lost ended with exit code 0 without a "
+                                           r"result \(ValueError: refused outside the child\)"):
+        ForkedCall(_returns_lost).wait()

@@ -92,3 +92,54 @@ def test_a_failing_variant_stops_the_worker_of_the_other(tmp_path, monkeypatch):
     assert not proc.is_alive() and proc.exitcode < 0                # terminated
     assert [p.name for p in (tmp_path / "out").iterdir() if not p.name.startswith(".")] == []
     assert not any(p.name.startswith(".modalsuper-staging") for p in (tmp_path / "out").iterdir())
+
+
+def _slow_figure():
+    import time
+
+    time.sleep(60)
+    raise RuntimeError("never reached: the worker is stopped first")
+
+
+def _failing_constrained(variant, config, **kwargs):
+    if variant == "constrained":                 # in the worker process
+        raise ValueError("the constrained horse failed")
+    return SimpleNamespace(summary={"timings_s": {"total": 0.0, "export": 0.0}})
+
+
+def test_a_failing_worker_variant_stops_the_figure_worker_of_the_other(tmp_path, monkeypatch):
+    """When the worker's variant raises, its exception comes out of run_and_write_demo and
+    the figure worker drawing the main process's variant is stopped (not left drawing into a
+    folder that is removed)."""
+    from modalsuper.report.figure_pool import start_figures
+
+    procs = []
+
+    def fake_start(runs, fig_dir, workers=None):
+        job = start_figures([("slow.png", _slow_figure, (), {}), ("b.png", _slow_figure, (), {})],
+                            fig_dir, workers=1)
+        procs.extend(p for p, _ in job._procs)
+        return job, None
+
+    monkeypatch.setattr(demo_output, "_start_figures", fake_start)
+    monkeypatch.setattr(demo_output, "run_variant", _failing_constrained)
+    monkeypatch.setattr(demo_output, "_write_variant", lambda *a, **k: {})
+    with pytest.raises(ValueError, match="the constrained horse failed") as info:
+        demo_output.run_and_write_demo(out_dir=tmp_path / "out")
+    assert any("raised in the worker process" in n for n in info.value.__notes__)
+    assert len(procs) == 1 and not procs[0].is_alive() and procs[0].exitcode < 0  # terminated
+    assert [p.name for p in (tmp_path / "out").iterdir() if not p.name.startswith(".")] == []
+    assert not any(p.name.startswith(".modalsuper-staging") for p in (tmp_path / "out").iterdir())
+
+
+@pytest.mark.parametrize("workers", [0, 1])
+def test_without_matplotlib_the_figures_are_one_note_in_the_worker_too(tmp_path, monkeypatch,
+                                                                       workers):
+    """_start_figures says once that matplotlib is missing, also with workers=0 (the variant
+    worker draws its figures itself), instead of a failure per figure."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)        # import matplotlib fails
+    job, note = demo_output._start_figures({}, tmp_path / "figures", workers=workers)
+    assert job is None and "modalsuper.report.plot is not available" in note
+    assert "ImportError" in note or "ModuleNotFoundError" in note

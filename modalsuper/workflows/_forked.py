@@ -6,7 +6,8 @@ free horse in the main process. The child inherits everything (the imports,
 the numba kernels, the arguments: nothing is pickled on the way in); its
 return value comes back pickled through a pipe (`FEModel` and `Body` pickle
 for this), and an exception raised in it is raised again by `ForkedCall.wait`
-with the child's traceback as a note.
+with the child's traceback as a note (an exception that does not pickle, as
+some of scipy's, as a RuntimeError with that traceback).
 
 Where ``fork`` is not available (macOS' and Windows' default start methods
 pickle the arguments, which would need the whole demo to be importable as a
@@ -27,18 +28,27 @@ import traceback
 __all__ = ["ForkedCall"]
 
 
+def _exception_blob(exc):
+    """`exc` pickled, or None when it does not survive a round trip (then only its text goes)."""
+    try:
+        blob = pickle.dumps(exc)
+        pickle.loads(blob)
+        return blob
+    except Exception:  # noqa: BLE001 - many exceptions take arguments they do not pickle
+        return None
+
+
 def _child(fn, args, kwargs, conn):
     try:
         try:
             out = ("ok", fn(*args, **kwargs), None)
         except BaseException as exc:  # noqa: BLE001 - sent to the caller, raised there
-            out = ("error", exc, traceback.format_exc())
+            out = ("error", _exception_blob(exc), traceback.format_exc())
         try:
             conn.send(out)
-        except Exception:  # noqa: BLE001 - an unpicklable result or exception
-            kind, value, tb = out
-            text = tb or f"the result ({type(value).__name__}) could not be pickled"
-            conn.send(("error", None, text))
+        except Exception:  # noqa: BLE001 - an unpicklable result
+            conn.send(("error", None, f"the result ({type(out[1]).__name__}) could not be "
+                                      "pickled"))
     finally:
         conn.close()
 
@@ -93,7 +103,8 @@ class ForkedCall:
         ------
         RuntimeError
             The child ended without a result (killed, out of memory), its
-            exception could not be pickled, or the call was cancelled.
+            result or exception could not be pickled (the child's traceback
+            is in the message), or the call was cancelled or already waited for.
         """
         if self._done:
             raise RuntimeError("this ForkedCall was cancelled or has already returned")
@@ -102,7 +113,7 @@ class ForkedCall:
             return self._fn(*self._args, **self._kwargs)
         try:
             kind, value, tb = self._recv.recv()    # before join: a large result fills the pipe
-        except (EOFError, OSError, pickle.UnpicklingError) as exc:
+        except Exception as exc:  # noqa: BLE001 - nothing came, or it does not unpickle here
             kind, value, tb = "lost", None, f"{type(exc).__name__}: {exc}"
         finally:
             self._recv.close()
@@ -110,10 +121,12 @@ class ForkedCall:
         code, self._proc = self._proc.exitcode, None
         if kind == "ok":
             return value
+        name = getattr(self._fn, "__name__", "a call")
         if kind == "lost":
-            raise RuntimeError(f"the worker process of {getattr(self._fn, '__name__', 'a call')} "
-                               f"ended with exit code {code} without a result ({tb})")
-        if isinstance(value, BaseException):
-            value.add_note(f"raised in the worker process:\n{tb}")
-            raise value
-        raise RuntimeError(f"the worker process failed:\n{tb}")
+            raise RuntimeError(f"the worker process of {name} ended with exit code {code} "
+                               f"without a result ({tb})")
+        if value is not None:
+            exc = pickle.loads(value)
+            exc.add_note(f"raised in the worker process:\n{tb}")
+            raise exc
+        raise RuntimeError(f"the worker process of {name} failed:\n{tb}")

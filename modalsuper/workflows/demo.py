@@ -151,8 +151,10 @@ Written, with every other file of the demo, by
         kind}]: the peaks only the rotation explains)}}), ``total`` (all
         sensors).
 ``timings_s``
-    Seconds. ``run``: the wall time of `run_and_write_demo` (the two variants
-    run side by side, so it is less than the sum of the stages); ``total``:
+    Seconds. ``run``: the wall time of `run_and_write_demo` up to the summary
+    (the report, summary.json and the manifest's hashes and renames come
+    after; the two variants run side by side, so it is less than the sum of
+    the stages); ``total``:
     the variants' stages and this process's writing, summed; ``write`` (this
     process's writing of the report and files, the wait for the worker left
     out), ``write_vtu``, ``write_h5``, ``write_motion`` (the variants written

@@ -4,11 +4,12 @@
 (``summary.json`` as described in `modalsuper.workflows.demo`, results.h5,
 the VTU files, the figures, the motion and the report) as one
 `modalsuper.report.output.RunOutput` with its ``run.json`` manifest.
-`run_and_write_demo` (what ``modalsuper demo`` runs) does both, and starts
-drawing each variant's figures in a forked worker process as soon as that
-variant is computed: the constrained horse's figures are drawn while the free
-horse is computed, so on two cores they cost little wall time
-(`benchmarks/bench_demo.py` measures the stages).
+`run_and_write_demo` (what ``modalsuper demo`` runs) does both with the two
+variants side by side: the constrained horse is computed and written (VTU,
+motion, figures) by a forked worker process while this one computes the free
+horse and writes its files, the free horse's figures drawn by one more worker
+meanwhile; BLAS runs one thread per process (`benchmarks/bench_demo.py`
+measures the stages).
 """
 
 from __future__ import annotations
@@ -154,6 +155,7 @@ def _start_figures(runs, fig_dir, workers=None):
     stages), reusing one figure per kind in each worker (`save_figures`).
     """
     try:
+        import matplotlib  # noqa: F401 - missing: one note, not a failure per figure
         from ..report import plot
         from ..report.figure_pool import start_figures
         return start_figures(_figure_tasks(runs, plot), fig_dir, workers=workers), None
@@ -350,6 +352,26 @@ def _variant_worker(v, config, out, cache, cache_dir, figures, progress):
     return r, motion, (_Drawn(written, errors, job.notes, job.seconds, 1), note)
 
 
+def _write_own_and_wait(runs, out, config, figures, own, pending, jobs):
+    """`_write_files`' middle: this process's variants' VTU and motion, the worker's variants
+    (into `runs` and `jobs`), results.h5: (motion, t_vtu, t_motion, t1, t2, t3)."""
+    motion = {}
+    t_vtu = t_motion = 0.0
+    for v in own:
+        ts = time.perf_counter()
+        motion[v] = _write_variant(runs[v], v, out, config, figures)
+        t_vtu += runs[v].summary["timings_s"]["export"]
+        t_motion += time.perf_counter() - ts - runs[v].summary["timings_s"]["export"]
+    t1 = time.perf_counter()
+    for v, call in pending.items():
+        runs[v], motion[v], job = call.wait()
+        if figures:
+            jobs[v] = job
+    t2 = time.perf_counter()
+    _write_h5(runs, out / "results.h5")
+    return motion, t_vtu, t_motion, t1, t2, time.perf_counter()
+
+
 def _write_files(runs, out, config, figures, pending=None, t_start=None):
     """Every file of `write_demo` into the folder `out` (the run's staging tree): the summary.
 
@@ -369,24 +391,17 @@ def _write_files(runs, out, config, figures, pending=None, t_start=None):
                                       workers=_LAST_WORKERS)
     elif not figures:
         jobs[own[0] if own else VARIANTS[0]] = (None, "disabled")
-    motion = {}
-    t_vtu = t_motion = 0.0
-    for v in own:
-        ts = time.perf_counter()
-        motion[v] = _write_variant(runs[v], v, out, config, figures)
-        t_vtu += runs[v].summary["timings_s"]["export"]
-        t_motion += time.perf_counter() - ts - runs[v].summary["timings_s"]["export"]
-    t1 = time.perf_counter()
-    for v, call in pending.items():
-        runs[v], motion[v], job = call.wait()
-        if figures:
-            jobs[v] = job
-    t2 = time.perf_counter()
-    _write_h5(runs, out / "results.h5")
-    t3 = time.perf_counter()
-    # in variant order, each job's files in task order: the report's order
-    fig_files, fig_note, fig_seconds, fig_workers = _collect_figures(
-        [jobs[v] for v in VARIANTS if v in jobs])
+    try:
+        motion, t_vtu, t_motion, t1, t2, t3 = _write_own_and_wait(runs, out, config, figures,
+                                                                  own, pending, jobs)
+        # in variant order, each job's files in task order: the report's order
+        fig_files, fig_note, fig_seconds, fig_workers = _collect_figures(
+            [jobs[v] for v in VARIANTS if v in jobs])
+    except BaseException:    # no figure worker goes on drawing into a folder that goes
+        for job, _ in jobs.values():
+            if hasattr(job, "cancel"):
+                job.cancel()
+        raise
     t4 = time.perf_counter()
     c = runs["constrained"]
     summary = dict(
@@ -438,7 +453,8 @@ def run_and_write_demo(config=DEFAULT, out_dir="demo-out", *, cache=True, cache_
     (`modalsuper._threads.one_blas_thread`: the products are small, and the
     two processes share the cores). ``summary.json`` ``timings_s`` holds the
     stages of each process: ``total`` sums them (more than the wall time),
-    ``run`` is the wall time of this function.
+    ``run`` is the wall time from the start of this function to the summary
+    (the report, summary.json and the manifest come after it).
 
     Parameters
     ----------
@@ -484,7 +500,7 @@ def run_and_write_demo(config=DEFAULT, out_dir="demo-out", *, cache=True, cache_
                 worker.cancel()
                 raise
     _said(say, out, summary, figures, run_out)
-    return runs, summary
+    return {v: runs[v] for v in VARIANTS}, summary
 
 
 def _said(say, out, summary, figures, run_out):
