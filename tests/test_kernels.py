@@ -267,3 +267,15 @@ def test_many_segments_chain_without_drift():
             sc = naive.amplitude_scale(w, 0.0, 0.0, 1.0, pl.t, pl.f, tj)
             assert abs(Q[i, j] - ref[0]) <= tol.KERNEL_RTOL * sc[0], (w, tj)
             assert abs(V[i, j] - ref[1]) <= tol.KERNEL_RTOL * sc[1], (w, tj)
+
+
+def test_trig_table_is_trig_mode_by_mode():
+    """trig_table (the contact step's coefficients in one call) equals trig per mode, bit for
+    bit, rigid modes (omega = 0) and large phases included."""
+    from modalsuper.response import _kernels as kern
+
+    omega = np.array([0.0, 0.0, 1e-9, 0.7, 3.0, 250.0, 2.0e4])
+    for h in (1e-4, 0.37, 12.5):
+        table = kern.trig_table(omega, h)
+        want = np.array([kern.trig(float(w), h, 0.0, 0.0) for w in omega]).T
+        np.testing.assert_array_equal(table, want)

@@ -104,12 +104,9 @@ class ContactError(ModalsuperError, ValueError):
 
 def _step_coefficients(omega, h):
     """Per mode: c, A0, -w^2 A0 and the force weights alpha/beta of q and v over h."""
-    n = omega.size
-    C = np.empty((7, n))
-    for i, w in enumerate(omega):
-        c, s, a0, a1, a2, _ = kern.trig(float(w), float(h), 0.0, 0.0)
-        C[:, i] = (c, a0, -w * w * a0, a1 - a2 / h, a2 / h, a0 - a1 / h, a1 / h)
-    return C
+    h = float(h)
+    c, _, a0, a1, a2, _ = kern.trig_table(np.ascontiguousarray(omega, dtype=np.float64), h)
+    return np.array([c, a0, -omega * omega * a0, a1 - a2 / h, a2 / h, a0 - a1 / h, a1 / h])
 
 
 def _dof_rows(nodes, normal, n_dofs):
@@ -497,11 +494,9 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     W_band = rows(band)
     g0o = model.body.points[other] @ normal - d + lift[other]
     # mid-step weights of f_k and f_{k+1}: q(h/2) = c q + A0 v + f_k (A1 - A2/h) + f_{k+1} A2/h
-    a = [kern.trig(float(w), 0.5 * h, 0.0, 0.0) for w in omega_all[:n_dyn]]
-    mid_fk = np.array([x[3] - x[4] / h for x in a])
-    mid_fk1 = np.array([x[4] / h for x in a])
-    mid_c = np.array([x[0] for x in a])
-    mid_a0 = np.array([x[2] for x in a])
+    mid_c, _, mid_a0, a1, a2, _ = kern.trig_table(
+        np.ascontiguousarray(omega_all[:n_dyn], dtype=np.float64), 0.5 * h)
+    mid_fk, mid_fk1 = a1 - a2 / h, a2 / h
     factors = {}                          # Cholesky factors of D per active set
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()

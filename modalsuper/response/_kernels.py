@@ -164,6 +164,21 @@ def trig(w, th, tl, tk):
 
 
 @njit(**NJIT)
+def trig_table(omega, h):
+    """`trig` of every mode over one step h: rows c, s, A0, A1, A2, tau, shape (6, n_modes)."""
+    out = np.empty((6, omega.size))
+    for i in range(omega.size):
+        c, s, a0, a1, a2, tau = trig(omega[i], h, 0.0, 0.0)
+        out[0, i] = c
+        out[1, i] = s
+        out[2, i] = a0
+        out[3, i] = a1
+        out[4, i] = a2
+        out[5, i] = tau
+    return out
+
+
+@njit(**NJIT)
 def segment_index(tb, th, tl):
     """Index k of the segment holding time th + tl: tb[k] <= t < tb[k+1].
 
