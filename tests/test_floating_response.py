@@ -285,3 +285,21 @@ def test_a_body_that_barely_turns_is_not_sampled_over_its_rotation_period():
     fr = floating_response(basis, model, v0=model.rigid_modes() @ [0.1, 0, 0, 0, 0, 0])
     w1 = basis.omega.min()
     assert fr.coupling["t_span"] <= 20 * 2 * np.pi / w1 * (1 + 1e-12)
+
+
+def test_coupling_estimate_of_the_vibration_matches_the_exact_one_far_out(free, pulse):
+    """coupling_over evaluates q, q' in plain double (`_elastic_estimate`), the response in
+    double-double (`_elastic_exact`): the two agree to 1e-9 of the estimate up to 500 s after
+    the pulse (phases of 1e3-1e4 rad), here and in the sample arrays themselves."""
+    _, basis = free
+    _, fr = pulse
+    t = PULSE + np.concatenate([np.linspace(0.0, 2.0, 41), np.linspace(480.0, 500.0, 41)])
+    assert float((basis.omega.max() * (t - PULSE)).max()) > 1e3
+    q, qd = fr._elastic_estimate(t)
+    qe, qde = fr._elastic_exact(t, (0, 1))
+    scale = np.abs(qde).max()
+    assert np.abs(qd - qde).max() <= 1e-9 * scale
+    assert np.abs(q - qe).max() <= 1e-9 * np.abs(qe).max()
+    h = np.linalg.norm(fr.vibration_angular_momentum(t), axis=1).max()
+    L = np.linalg.norm(fr.rotation.angular_momentum)
+    assert fr.coupling_over(t)["vibration_angular_momentum"] == pytest.approx(h / L, rel=1e-9)

@@ -416,6 +416,10 @@ class CoupledResponse(FloatingResponse):
     invariants: InertiaInvariants = None
     reason: str = "asked for"
 
+    def _elastic_estimate(self, t):
+        """The integrated q, q' (the decoupled free vibration does not hold here)."""
+        return self._elastic_exact(t, (0, 1))
+
     def _elastic_exact(self, t, derivatives):
         Y = self.rotation.states(t - self.t_start)
         n = self.omega.size

@@ -408,12 +408,32 @@ class FloatingResponse:
         Exact from the modal coordinates: ``R (q^T G_k q')_k``.
         """
         t = self._times(t)
-        q, qd = self._elastic_exact(t, (0, 1))
+        R, _ = self.rotation.at(t - self.t_start)
+        return self._vibration_h(R, *self._elastic_exact(t, (0, 1)))
+
+    def _vibration_h(self, R, q, qd):
+        """`vibration_angular_momentum` from R (n_t, 3, 3) and the elastic q, q' (n, n_t)."""
         # (G_k q') first, then the sum with q: O(3 n^2 n_t), where the three-operand einsum
         # without a contraction order looped over all four indices at once
         h = np.einsum("it,kit->tk", q, np.tensordot(self._G, qd, axes=(2, 0)))
-        R, _ = self.rotation.at(t - self.t_start)
         return np.einsum("tij,tj->ti", R, h)
+
+    def _elastic_estimate(self, t):
+        """q, q' (n, n_t) for the coupling estimates: the free vibration in plain double.
+
+        ``q0 cos(w tau) + q0' sin(w tau) / w``: the phase w tau is rounded to
+        double (an error of about 1e-16 of the phase, 1e-11 rad at the demo's
+        largest phases), where `_elastic_exact` reduces it in double-double;
+        for a maximum over thousands of samples that is plenty, and it took a
+        fifth of the demo's tumbling stage (20 000 samples a flight).
+        """
+        w = self.omega[:, None]
+        wt = w * (t - self.t_start)[None, :]
+        c, s = np.cos(wt), np.sin(wt)
+        q0, qd0 = self.q_start[:, None], self.qd_start[:, None]
+        q = q0 * c + np.divide(qd0 * s, w, out=qd0 * (t - self.t_start)[None, :],
+                               where=w > 0)
+        return q, qd0 * c - q0 * w * s
 
     def energy(self, t):
         """Total energy, rigid kinetic ``m |c'|^2 / 2 + Omega . J(t) Omega / 2`` plus
@@ -436,12 +456,12 @@ class FloatingResponse:
             ``theta_start``, ``t_span``, ``n_samples``.
         """
         t = self._times(t)
-        _, Om = self.rotation.at(t - self.t_start)
+        R, Om = self.rotation.at(t - self.t_start)
         w1 = float(self.omega[self.omega > 0].min()) if np.any(self.omega > 0) else np.inf
         ratio = float(np.linalg.norm(Om, axis=1).max() / w1) if t.size else 0.0
         L = float(np.linalg.norm(self.rotation.angular_momentum))
-        h = float(np.linalg.norm(self.vibration_angular_momentum(t), axis=1).max()) if t.size \
-            else 0.0
+        h = float(np.linalg.norm(self._vibration_h(R, *self._elastic_estimate(t)),
+                                 axis=1).max()) if t.size else 0.0
         vib = h / L if L > 0 else (0.0 if h == 0 else np.inf)
         return dict(omega_ratio=ratio, omega_ratio_squared=ratio**2,
                     vibration_angular_momentum=vib,
