@@ -579,3 +579,76 @@ def test_undersampled_bar_warns_with_folded_frequencies(bar):
     assert far["matched_modes"][i] == 19
     assert any("mode 19" in n and "aliased" in n for n in far["notes"])
     assert far["precision"] >= 0.8 and far["recall"] >= 0.8
+
+
+# -- scipy.signal's rules without importing it (spectra/_peak_finding.py, signal._hann) ------
+def _random_arrays(rng, n_cases):
+    """Noise, noise with flat runs and ties (integers), spectra-like positive arrays."""
+    for k in range(n_cases):
+        n = int(rng.integers(3, 400))
+        kind = k % 3
+        if kind == 0:
+            yield rng.standard_normal(n)
+        elif kind == 1:
+            yield rng.integers(0, 4, n).astype(float)      # plateaus, equal peaks, flat ends
+        else:
+            f = np.linspace(0.0, 1.0, n)
+            yield np.abs(np.sin(40 * f) * np.exp(-f)) + 1e-3 * rng.random(n)
+
+
+@pytest.mark.parametrize("with_height, with_distance", [(False, False), (True, False),
+                                                       (False, True), (True, True)])
+def test_find_peaks_is_scipy_signal_find_peaks(with_height, with_distance):
+    """The peaks and prominences of scipy.signal.find_peaks (the oracle, exact equality) for
+    prominence, height and distance as find_peaks_spectrum passes them."""
+    import scipy.signal as sig
+
+    from modalsuper.spectra._peak_finding import find_peaks
+
+    rng = np.random.default_rng(1 + 2 * with_height + with_distance)
+    for x in _random_arrays(rng, 300):
+        span = float(np.ptp(x)) or 1.0
+        kw = dict(prominence=float(rng.choice([0.0, 0.05, 0.3, 1.0])) * span)
+        if with_height:
+            kw["height"] = float(x.min() + rng.random() * span)
+        if with_distance:
+            kw["distance"] = float(rng.choice([1.0, 1.5, 3.0, 7.2, 40.0]))
+        want, props = sig.find_peaks(x, **kw)
+        got, prom = find_peaks(x, **kw)
+        np.testing.assert_array_equal(got, want, err_msg=f"{kw} {x.tolist()}")
+        np.testing.assert_array_equal(prom, props["prominences"])
+
+
+def test_find_peaks_edges_and_plateaus():
+    from modalsuper.spectra._peak_finding import find_peaks
+
+    # ends are never peaks; a flat top's middle sample (the lower middle of an even one); a
+    # plateau that runs into the end is no peak
+    x = [3.0, 1.0, 2.0, 2.0, 2.0, 2.0, 0.0, 5.0, 5.0, 5.0, 1.0, 4.0, 4.0]
+    peaks, prom = find_peaks(x, prominence=0.0)
+    assert peaks.tolist() == [3, 8] and prom.tolist() == [1.0, 4.0]
+    assert find_peaks([1.0, 1.0, 1.0], prominence=0.0)[0].size == 0
+
+
+def test_periodic_hann_is_scipy_get_window_bit_for_bit():
+    import scipy.signal as sig
+
+    from modalsuper.spectra.signal import _hann, _window
+
+    for n in (1, 2, 3, 4, 7, 64, 1000, 4097, 2**20):
+        np.testing.assert_array_equal(_hann(n), sig.get_window("hann", n, fftbins=True))
+        np.testing.assert_array_equal(_window("hann", n), _hann(n))
+    np.testing.assert_array_equal(_window("hamming", 16), sig.get_window("hamming", 16))
+
+
+def test_import_of_the_package_and_the_demo_does_not_import_scipy_signal():
+    """scipy.signal takes 0.6 s to import (a quarter of the demo's start-up): it is imported
+    only for a window other than "hann" or a linear detrend."""
+    import subprocess
+    import sys
+
+    code = ("import sys, modalsuper, modalsuper.cli.main, modalsuper.workflows.demo_output; "
+            "print(sorted(m for m in ('scipy.signal', 'scipy.stats') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"

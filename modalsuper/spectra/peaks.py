@@ -16,13 +16,13 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-import scipy.signal as sig
 
 __all__ = ["DEFAULT_PROMINENCE", "Peaks", "find_peaks_spectrum", "PeakMatch", "match_peaks",
            "PrecisionRecall", "precision_recall", "mode_clusters", "cluster_note"]
 
 from ..tolerances import DEFAULT_PROMINENCE  # noqa: E402 (defined in tolerances.py)
 from ..errors import InputError, InputTypeError
+from ._peak_finding import find_peaks as _find_peaks
 
 
 # -- peaks ----------------------------------------------------------------------------------
@@ -126,9 +126,9 @@ def find_peaks_spectrum(freq, amp, *, prominence=DEFAULT_PROMINENCE, height=None
         kw["height"] = height * ref
     if distance_hz is not None:
         kw["distance"] = max(1.0, float(distance_hz) / df)
-    idx, props = sig.find_peaks(amp, **kw)
+    idx, prom = _find_peaks(amp, **kw)       # scipy.signal.find_peaks's rules
     keep = band[idx]
-    idx, prom = idx[keep], props["prominences"][keep]
+    idx, prom = idx[keep], prom[keep]
     if max_peaks is not None and idx.size > max_peaks:
         top = np.sort(np.argsort(-prom, kind="stable")[:int(max_peaks)])
         idx, prom = idx[top], prom[top]

@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal as sig
 
 from ..response.modal import observe
 from ..errors import InputError, InputTypeError
@@ -26,8 +25,23 @@ _WINDOW_GRID = 2**20
 
 
 # -- windows --------------------------------------------------------------------------------
+def _hann(n):
+    """``scipy.signal.get_window("hann", n)`` (periodic), computed as scipy computes it."""
+    if n <= 1:
+        return np.ones(n)
+    fac = np.linspace(-np.pi, np.pi, n + 1)
+    w = np.zeros(n + 1)
+    for k, a in enumerate((0.5, 0.5)):
+        w += a * np.cos(k * fac)
+    return w[:-1]
+
+
 def _window(window, n):
+    if isinstance(window, str) and window == "hann":   # without importing scipy.signal (0.6 s)
+        return _hann(n)
     if isinstance(window, (str, tuple)):
+        import scipy.signal as sig
+
         try:
             return sig.get_window(window, n, fftbins=True)
         except ValueError as exc:
@@ -212,6 +226,8 @@ def amplitude_spectrum(x, fs, *, window="hann", nfft=None, detrend="constant", a
     if detrend == "constant":
         x = x - x.mean(axis=-1, keepdims=True)
     elif detrend == "linear":
+        import scipy.signal as sig
+
         x = sig.detrend(x, axis=-1, type="linear")
     elif detrend is not False and detrend is not None:
         raise InputError(f'detrend must be "constant", "linear" or False, got {detrend!r}')
