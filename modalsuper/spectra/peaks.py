@@ -39,7 +39,7 @@ class Peaks:
     index : ndarray of int, shape (n_peaks,)
         Bin of each peak.
     prominence : ndarray, shape (n_peaks,)
-        `scipy.signal.find_peaks` prominence, units of the spectrum.
+        Prominence as `scipy.signal.find_peaks` defines it, units of the spectrum.
     """
 
     freq: np.ndarray
@@ -54,7 +54,12 @@ class Peaks:
 def find_peaks_spectrum(freq, amp, *, prominence=DEFAULT_PROMINENCE, height=None,
                         f_min=None, f_max=None, distance_hz=None, refine=False,
                         max_peaks=None) -> Peaks:
-    """Peaks of a one-sided amplitude spectrum (`scipy.signal.find_peaks`).
+    """Peaks of a one-sided amplitude spectrum (by `scipy.signal.find_peaks`'s rules).
+
+    The peaks are found by `modalsuper.spectra._peak_finding.find_peaks`,
+    which gives what ``scipy.signal.find_peaks`` gives without importing
+    scipy.signal (0.6 s).
+
 
     Thresholds are relative to the largest amplitude in the band (the 0 Hz
     bin excluded: it is never a peak). On a zero-padded spectrum the side
