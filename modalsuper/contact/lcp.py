@@ -18,7 +18,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 from scipy.linalg.lapack import dpotrs as _potrs
-from scipy.optimize import nnls
 
 from .. import tolerances as tol
 
@@ -123,6 +122,8 @@ def _solve(D, b, active, max_iter, factors):
 
 
 def _nnls(D, b):
+    from scipy.optimize import nnls   # the rare fallback: scipy.optimize takes 0.07 s to import
+
     L = sla.cholesky(D, lower=True, check_finite=False)
     rhs = -sla.solve_triangular(L, b, lower=True, check_finite=False)
     lam, _ = nnls(L.T, rhs, maxiter=50 * b.size)
