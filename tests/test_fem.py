@@ -232,6 +232,33 @@ def test_geometry_errors():
         FEModel.from_body(Body(body.points, flipped), MAT)
 
 
+def test_jacobian_dets_match_lapack():
+    """`jacobian_dets` (one product, cofactor expansion) against np.linalg.det per point."""
+    from modalsuper.geometry.shape_functions import dshape
+
+    body = _curved(BODIES["P2"], amp=0.3)
+    xi, _ = asm.tet_rule(asm.RULE_DEGREES[2]["curved"])
+    dN = np.stack([dshape(2, x) for x in xi])
+    X = body.points[body.cells]
+    ref = np.linalg.det(np.einsum("mai,qak->mqik", X, dN))
+    got = asm.jacobian_dets(X, dN)
+    assert got.shape == (body.n_cells, xi.shape[0])
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+
+
+def test_inverted_curved_cell_is_an_error():
+    """A straight-sided cell whose edge node is pushed past a vertex folds: caught per point."""
+    body = box_mesh(1.0, 1.0, 1.0, n=1, order=2)
+    assert Body(body.points, body.cells).signed_volumes().min() > 0
+    pts = body.points.copy()
+    a, b, m = body.cells[0, 0], body.cells[0, 1], body.cells[0, 4]   # edge 0-1, its mid node
+    pts[m] = pts[b] + 0.6 * (pts[b] - pts[a])                          # beyond vertex 1
+    folded = Body(pts, body.cells)
+    assert curved_cells(folded)[0]
+    with pytest.raises(ValueError, match="cell\\(s\\) are inverted"):
+        FEModel.from_body(folded, MAT)
+
+
 def test_node_numbering_does_not_matter():
     """Shuffled node numbers (vertices and edge nodes interleaved, as gmsh writes them)."""
     body = _curved(BODIES["P2"])

@@ -78,8 +78,7 @@ def lumped_mass(model) -> np.ndarray:
             xi, w = asm.tet_rule(asm.RULE_DEGREES[2]["curved"])
             N = shape(2, xi)
             dN = np.stack([dshape(2, x) for x in xi])
-            J = np.einsum("mai,qak->mqik", body.points[cells[curved]], dN)
-            wdet = w * np.linalg.det(J)
+            wdet = w * asm.jacobian_dets(body.points[cells[curved]], dN)
             diag[curved] = rho[curved, None] * np.einsum("mq,qa->ma", wdet, N * N)
         share = diag * (mass / diag.sum(axis=1))[:, None]
         nodal = np.zeros(body.n_points)

@@ -207,8 +207,7 @@ def _check_geometry(body, curved):
     if np.any(curved):
         xi, _ = asm.tet_rule(asm.RULE_DEGREES[2]["curved"])
         dN = np.stack([dshape(2, x) for x in xi])
-        J = np.einsum("mai,qak->mqik", body.points[body.cells[curved]], dN)
-        bad[curved] |= np.linalg.det(J).min(axis=1) <= 0
+        bad[curved] |= asm.jacobian_dets(body.points[body.cells[curved]], dN).min(axis=1) <= 0
     if bad.any():
         raise InputError(
             f"{int(bad.sum())} cell(s) are inverted or degenerate (Jacobian <= 0; first: "
