@@ -47,6 +47,43 @@ def test_pulse_energy_of_force_histories_is_that_of_the_total():
     assert pulse_energy_below(load, 1 / T) == pytest.approx(main_lobe, abs=2e-3)
 
 
+def test_fourier_of_a_long_history_is_the_direct_sum():
+    """`_fourier` on a uniform grid (factored exponentials) against the direct breakpoint sum
+    (one exponential per frequency and breakpoint, evaluated as written in its docstring)."""
+    from modalsuper.response.truncation import _fourier
+
+    rng = np.random.default_rng(3)
+    t = np.sort(np.concatenate([rng.uniform(0.0, 0.05, 700), [0.02, 0.02]]))   # a jump too
+    g = np.abs(rng.normal(size=t.size))
+    g[[0, -1]] = 0.0
+    w = 2 * np.pi * np.linspace(0.0, 3000.0, 2001)
+    c = 0.5 * (t[0] + t[-1])
+    h = np.diff(t)
+    slope = np.where(h > 0, np.diff(g) / np.where(h > 0, h, 1.0), 0.0)
+    dg = np.zeros(t.size)
+    dg[0], dg[-1] = g[0], -g[-1]
+    dg[:-1] += np.where(h > 0, 0.0, np.diff(g))
+    ds = np.zeros(t.size)
+    ds[:-1] += slope
+    ds[1:] -= slope
+    wb = w[1:, None]
+    E = np.exp(-1j * wb * (t - c))
+    ref = (E @ ds + 1j * wb[:, 0] * (E @ dg)) / (1j * wb[:, 0]) ** 2 * np.exp(-1j * w[1:] * c)
+    big = np.abs(w[1:]) * (t[-1] - t[0]) >= 0.05
+    got = _fourier(t, g, w)[1:]
+    # both carry the rounding of the phases w tau (up to |w| span ~ 1e3 rad) on terms of size
+    # (sum |ds| + w sum |dg|) / w^2, which the random slopes make far larger than |G|
+    bound = (np.abs(ds).sum() + wb[:, 0] * np.abs(dg).sum()) / wb[:, 0] ** 2
+    tol_w = 64 * np.finfo(float).eps * np.abs(w).max() * (t[-1] - t[0]) * bound
+    err = np.abs(got - ref)
+    assert np.all(err[big] <= tol_w[big]), float((err / tol_w)[big].max())
+    # the same grid shuffled is not uniform: the direct sum itself
+    perm = rng.permutation(w.size)
+    err = np.abs(_fourier(t, g, w[perm]) - _fourier(t, g, w)[perm])
+    keep = perm != 0                                   # w = 0 is the moments' series
+    assert np.all(err[keep] <= np.concatenate([[0.0], tol_w])[perm][keep])
+
+
 @pytest.fixture(scope="module")
 def box():
     model = FEModel.from_body(box_mesh(0.6, 0.2, 0.2, n=(3, 1, 1), order=2),
@@ -108,3 +145,14 @@ def test_load_norm2_falls_back_to_the_factorisation_when_cg_fails(box, monkeypat
     monkeypatch.setattr(spla, "cg", no_convergence)
     assert load_norm2(model, F) == pytest.approx(_dense_load_norm2(model, F), rel=1e-10)
     assert len(calls) == 1
+
+
+def test_simpson_is_scipys_on_odd_uniform_grids():
+    from scipy.integrate import simpson
+
+    from modalsuper.response.truncation import _simpson
+
+    y = np.random.default_rng(5).normal(size=2001)
+    assert _simpson(y, 0.25) == pytest.approx(simpson(y, dx=0.25), rel=1e-13)
+    with pytest.raises(ValueError, match="odd number"):
+        _simpson(y[:-1], 0.25)

@@ -142,9 +142,9 @@ def _fourier(t, g, w):
     G = np.zeros(w.size, dtype=complex)
     big = np.abs(w) * span >= 0.05
     if big.any():
-        wb = w[big][:, None]
-        E = np.exp(-1j * wb * (t[None, :] - c))
-        G[big] = (E @ ds + 1j * wb[:, 0] * (E @ dg)) / (1j * wb[:, 0]) ** 2
+        wb = w[big]
+        S_ds, S_dg = _phase_sums(wb, t - c, ds, dg)
+        G[big] = (S_ds + 1j * wb * S_dg) / (1j * wb) ** 2
     if (~big).any():
         x, wq = np.polynomial.legendre.leggauss(6)
         a, hh = t[:-1][seg], h[seg]
@@ -157,6 +157,36 @@ def _fourier(t, g, w):
         G[~big] = sum((-1j * ws) ** n * moments[n] / float(np.prod(np.arange(1, n + 1)))
                       for n in range(8))
     return G * np.exp(-1j * w * c)
+
+
+def _phase_sums(w, tau, *xs):
+    """``sum_j x_j exp(-i w tau_j)`` for each w and each x of `xs`: a tuple of (n_w,) arrays.
+
+    On a uniform grid ``w_k = w_0 + k dw`` (as `pulse_energy_below` samples) the
+    exponentials factor as ``exp(-i (w_0 + B m dw) tau) exp(-i r dw tau)`` with
+    k = B m + r: about 2 sqrt(n_w) exponentials per breakpoint instead of n_w,
+    each product within a few ulps of the direct one (no recurrence). The
+    contact's force histories have hundreds of breakpoints and the grid
+    thousands of frequencies: the direct sum took 0.15 s per call.
+    """
+    n = w.size
+    dw = (w[-1] - w[0]) / (n - 1) if n > 1 else 0.0
+    k = np.arange(n)
+    B = int(np.ceil(np.sqrt(n)))
+    if n < 64 or not np.allclose(w, w[0] + k * dw, rtol=0.0, atol=1e-13 * np.abs(w).max()):
+        E = np.exp(-1j * w[:, None] * tau[None, :])
+        return tuple(E @ x for x in xs)
+    n_m = -(-n // B)
+    anchor = np.exp(-1j * (w[0] + (B * dw) * np.arange(n_m))[:, None] * tau[None, :])
+    step = np.exp(-1j * (dw * np.arange(B))[:, None] * tau[None, :])
+    return tuple(((anchor * x) @ step.T).ravel()[:n] for x in xs)
+
+
+def _simpson(y, dx):
+    """Composite Simpson's rule on an odd number of equally spaced samples."""
+    if y.size % 2 == 0 or y.size < 3:
+        raise ValueError(f"_simpson needs an odd number >= 3 of samples, got {y.size}")
+    return dx / 3.0 * (y[0] + y[-1] + 4.0 * y[1:-1:2].sum() + 2.0 * y[2:-1:2].sum())
 
 
 def pulse_energy_below(load, f_hz) -> float:
@@ -183,8 +213,6 @@ def pulse_energy_below(load, f_hz) -> float:
     >>> round(pulse_energy_below(load, 150.0), 3), round(pulse_energy_below(load, 5.0), 3)
     (0.995, 0.081)
     """
-    from scipy.integrate import simpson
-
     t, g = _total_history(load)
     h = np.diff(t)
     seg = h > 0
@@ -196,7 +224,7 @@ def pulse_energy_below(load, f_hz) -> float:
     n_f = int(max(2001, 2 * int(40 * f_hz * span) + 1))
     f = np.linspace(0.0, float(f_hz), n_f)
     G = _fourier(t, g, 2 * np.pi * f)
-    below = 2.0 * float(simpson(np.abs(G) ** 2, x=f))
+    below = 2.0 * float(_simpson(np.abs(G) ** 2, f[1] - f[0]))   # n_f is odd
     return float(np.clip(below / total, 0.0, 1.0))
 
 
