@@ -242,6 +242,22 @@ def test_save_png_and_svg(tmp_path, signals):
     assert b"<svg" in svg.read_bytes()[:2000]
 
 
+def test_save_draws_with_its_settings_and_restores_them(tmp_path, signals):
+    """`save_figure` draws under `SAVE_RC` (text unhinted) and leaves rcParams as they were."""
+    import matplotlib
+
+    from modalsuper.report._figures import SAVE_RC
+
+    fig = plot_signals(signals, "tail")
+    seen = []
+    fig.canvas.mpl_connect("draw_event",
+                           lambda _: seen.append(matplotlib.rcParams["text.hinting"]))
+    before = matplotlib.rcParams["text.hinting"]
+    save_figure(fig, tmp_path / "tail.png")
+    assert seen == [SAVE_RC["text.hinting"]] and SAVE_RC["text.hinting"] == "no_hinting"
+    assert matplotlib.rcParams["text.hinting"] == before
+
+
 def test_save_bad_inputs(tmp_path, signals):
     fig = plot_signals(signals, "tail")
     with pytest.raises(ValueError, match=r"path must end in one of \['.png', '.svg'\]"):

@@ -21,9 +21,17 @@ COMPONENT_COLORS = {"x": "green", "y": "red", "z": "blue"}
 #: Figure suffixes `save_figure` writes, and their matplotlib format names.
 _FORMATS = {".png": "png", ".svg": "svg"}
 
-#: zlib level of the PNGs: 3 encodes a demo figure in about half the time of
-#: the default 6 for files about 4 % larger (measured on the demo's figures).
-PNG_COMPRESS_LEVEL = 3
+#: zlib level of the PNGs: 1 encodes the demo's 32 figures in about 0.2 s less
+#: CPU time than 3 (3.5-4.4 s against 3.7-5.4 s, five runs each, alternated),
+#: and 3 took half the time of the default 6; the files are 4 % larger than
+#: at 3 (2.6 against 2.5 MB).
+PNG_COMPRESS_LEVEL = 1
+
+#: matplotlib settings `save_figure` draws with: text without hinting. FreeType's
+#: auto-hinter (matplotlib's default ``force_autohint``) took a tenth of the
+#: drawing time of the demo's figures (3.3-3.9 s against 3.7-5.4 s of CPU, five
+#: runs each, alternated); unhinted text is as legible at 100 dpi.
+SAVE_RC = {"text.hinting": "no_hinting"}
 
 #: Bins per envelope polygon: Agg draws a collection of one path as a marker,
 #: which for a band of 1500 bins cost more than the rest of the panel.
@@ -145,7 +153,8 @@ def save_figure(fig, path, *, dpi=100) -> Path:
 
     The file is written under a temporary name beside `path` and renamed into
     place: an interrupted write leaves the earlier file (or none), never half a
-    figure.
+    figure. Text is drawn without hinting (`SAVE_RC`) and PNGs are compressed
+    at zlib level `PNG_COMPRESS_LEVEL`, both for speed.
 
     Parameters
     ----------
@@ -182,9 +191,11 @@ def save_figure(fig, path, *, dpi=100) -> Path:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
 
         FigureCanvasAgg(fig)
+    import matplotlib
+
     extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
-    with atomic_path(path) as tmp:   # an interrupted write leaves no half-written figure
-        fig.savefig(tmp, dpi=dpi, format=fmt, **extra)
+    with atomic_path(path) as tmp, matplotlib.rc_context(SAVE_RC):
+        fig.savefig(tmp, dpi=dpi, format=fmt, **extra)   # interrupted: no half-written figure
     return path
 
 

@@ -33,7 +33,7 @@ titles sit at a fixed height (matplotlib otherwise searches for overlapping
 tick labels at every draw), long records are drawn as a min/max envelope of
 about two bins per pixel column, the envelope's bands are split into a few
 polygons (Agg draws a single large polygon through its slow marker path), and
-PNGs are written with zlib level `PNG_COMPRESS_LEVEL`.
+PNGs are written with zlib level `PNG_COMPRESS_LEVEL` and text without hinting.
 
 Examples
 --------
