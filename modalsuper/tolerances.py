@@ -139,9 +139,6 @@ LCP_RTOL = 1e-12
 #: Pivoting passes of the block principal pivoting before the NNLS fallback.
 LCP_MAX_ITER = 200
 
-#: Cholesky factors of active blocks kept between contact steps (cleared when full).
-LCP_FACTOR_CACHE = 64
-
 #: The a-priori stability number of the modal contact step (spectral radius of
 #: ``D^-1 Wc diag(alpha) Wc^T``) must stay below this; the solver halves the
 #: step until it does. A prototype stayed within 5e-4 of energy below ~0.3.

@@ -257,3 +257,26 @@ def test_unknown_node_set_and_unstable_step_and_blocked_direction(rod):
     cb = ModalBasis.compute(cm, n_modes=5)
     with pytest.raises(ContactError, match="not a free rigid motion"):
         solve_contact(cb, RigidWall(V, normal=(0, 0, 1)), cm)
+
+
+# -- the compiled stepping: resuming a segment ---------------------------------------------
+def test_stepping_resumes_after_full_rows_and_after_the_nnls_fallback(rod, monkeypatch):
+    """`_steps.segment_steps` stops when its rows are full and when a step's LCP needs NNLS;
+    resumed, it gives the same contact: bit for bit after full rows (3 rows at first instead of
+    512, so doubled many times), to 1e-9 of the peak with every step's LCP solved by NNLS."""
+    import modalsuper.contact.solver as solver
+    from modalsuper import tolerances
+
+    model, basis = rod
+    wall = RigidWall(V, gap=0.003)
+    ref = solve_contact(basis, wall, model, cache=False)
+    assert ref.info["n_steps"] > 512
+    monkeypatch.setattr(solver, "_SEGMENT_ROWS", 3)
+    small = solve_contact(basis, wall, model, cache=False)
+    np.testing.assert_array_equal(small.t, ref.t)
+    np.testing.assert_array_equal(small.force, ref.force)
+    monkeypatch.setattr(tolerances, "LCP_MAX_ITER", 0)   # no pivoting: every step by NNLS
+    nnls = solve_contact(basis, wall, model, cache=False)
+    np.testing.assert_array_equal(nnls.t, ref.t)
+    np.testing.assert_allclose(nnls.force, ref.force, rtol=0, atol=1e-9 * ref.force.max())
+    assert nnls.impulse == pytest.approx(ref.impulse, rel=1e-9)

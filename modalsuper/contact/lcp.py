@@ -4,7 +4,8 @@ Find ``lam >= 0`` with ``w = b + D lam >= 0`` and ``lam . w = 0`` for a
 symmetric positive definite D (n_c x n_c, a few hundred at most). D is an
 SPD matrix, hence a P-matrix: the solution exists and is unique.
 
-`solve_lcp` uses block principal pivoting (Judice & Pires 1994): guess the
+`solve_lcp` uses block principal pivoting (Judice & Pires 1994; compiled,
+`contact._steps.lcp_pivot`, which the contact stepping calls too): guess the
 active set (warm-started from the previous step, where it rarely changes),
 solve the active block, swap every infeasible index; after three swaps that
 do not reduce the number of infeasibilities it falls back to Murty's
@@ -17,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.linalg.lapack import dpotrs as _potrs
 
 from .. import tolerances as tol
+from ._steps import lcp_pivot
 
 __all__ = ["solve_lcp"]
 
@@ -39,9 +40,9 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
         Pivoting passes before the NNLS fallback (default
         `tolerances.LCP_MAX_ITER`).
     factors : dict, optional
-        A cache of Cholesky factors of the active blocks of D, keyed by the
-        active set, kept by the caller between calls with the same D (a
-        contact step's active set rarely changes).
+        Kept by the caller between calls with the same D: it holds the
+        Cholesky factor of the last active block of D, reused while the active
+        set stays the same (a contact step's active set rarely changes).
 
     Returns
     -------
@@ -66,57 +67,20 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
 
 def _solve(D, b, active, max_iter, factors):
     """`solve_lcp`, also returning ``w = b + D lam`` (the contact stepping needs it)."""
-    b = np.asarray(b, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64)
+    D = np.ascontiguousarray(D, dtype=np.float64)
     n = b.size
     max_iter = tol.LCP_MAX_ITER if max_iter is None else int(max_iter)
     A = (b < 0) if active is None else np.array(active, dtype=bool, copy=True)
-    scale_w = float(np.abs(b).max()) if n else 0.0
-    if scale_w == 0.0:
-        return np.zeros(n), np.zeros(n, dtype=bool), 0, b.copy()
-    eps_w = tol.LCP_RTOL * scale_w
-    if not A.any() and b.min() >= -eps_w:   # nothing active, nothing infeasible: lam = 0
-        return np.zeros(n), np.zeros(n, dtype=bool), 1, b.copy()
-    best, backups = n + 1, 3
-    for it in range(1, max_iter + 1):
-        lam = np.zeros(n)
-        if A.any():
-            idx = np.flatnonzero(A)
-            key = A.tobytes() if factors is not None else None
-            try:
-                hit = factors.get(key) if factors is not None else None
-                if hit is None:
-                    # the active block's Cholesky factor and D's active columns, for w
-                    hit = (sla.cho_factor(D[np.ix_(idx, idx)], lower=True, check_finite=False)[0],
-                           np.ascontiguousarray(D[:, idx]))
-                    if factors is not None:
-                        if len(factors) >= tol.LCP_FACTOR_CACHE:
-                            factors.clear()
-                        factors[key] = hit
-                x, info = _potrs(hit[0], -b[idx], lower=1)
-                if info != 0:
-                    raise sla.LinAlgError(f"potrs info {info}")
-                lam[idx] = x
-            except (sla.LinAlgError, ValueError):
-                break
-            w = b + hit[1] @ lam[idx]
-        else:
-            w = b.copy()
-        eps_l = tol.LCP_RTOL * max(float(np.abs(lam).max()), 1e-300)
-        bad = (A & (lam < -eps_l)) | (~A & (w < -eps_w))
-        n_bad = int(bad.sum())
-        if n_bad == 0:
-            lam[~A] = 0.0
-            np.maximum(lam, 0.0, out=lam)
-            return lam, lam > 0, it, w
-        if n_bad < best:
-            best, backups = n_bad, 3
-            A ^= bad
-        elif backups > 0:
-            backups -= 1
-            A ^= bad
-        else:  # Murty: the largest infeasible index only
-            j = int(np.flatnonzero(bad)[-1])
-            A[j] = not A[j]
+    buffers = factors.get("pivot") if factors is not None else None
+    if buffers is None or buffers[0].shape != (n, n):
+        buffers = (np.empty((n, n)), np.zeros(n, dtype=bool), np.zeros(1, dtype=np.int64))
+        if factors is not None:
+            factors["pivot"] = buffers
+    lam, w = np.empty(n), np.empty(n)
+    it = lcp_pivot(D, b, A, max_iter, tol.LCP_RTOL, lam, w, *buffers)
+    if it >= 0:
+        return lam, A, it, w
     lam = _nnls(D, b)
     return lam, lam > 0, -1, b + D @ lam
 

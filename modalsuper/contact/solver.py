@@ -77,7 +77,8 @@ from ..loads import ForceHistories
 from ..validation import real_number
 from ..response import _kernels as kern
 from .flexibility import contact_flexibility, residual_flexibility
-from .lcp import _solve as _lcp
+from . import _steps
+from .lcp import _nnls as _lcp_nnls
 from .result import ContactResult, Episode
 from .wall import RigidWall, contact_time_estimate
 
@@ -497,7 +498,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     mid_c, _, mid_a0, a1, a2, _ = kern.trig_table(
         np.ascontiguousarray(omega_all[:n_dyn], dtype=np.float64), 0.5 * h)
     mid_fk, mid_fk1 = a1 - a2 / h, a2 / h
-    factors = {}                          # Cholesky factors of D per active set
+    steps = _Steps(C, D, Wd, Wn, g0c, omega_all[n_dyn:])   # the compiled stepping's inputs
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()
     with one_blas_thread():   # blocks of a few hundred: threads cost more than they give
@@ -532,55 +533,26 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
             # one contact segment on a grid anchored at the touch
             qd_, vd_ = q[:n_dyn].copy(), v[:n_dyn].copy()
             qn0, vn0 = q[n_dyn:].copy(), v[n_dyn:].copy()
-            lam = np.zeros(nodes.size)
-            active = np.zeros(nodes.size, dtype=bool)
             moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
             lifted = bool(lift_c.any())
-            Qs, Vs, Ls, Fk, Lifts = [qd_], [vd_], [lam], [np.zeros(n_dyn)], [lift_c.copy()]
-            zero_run, k = 0, 0
-            # the segment ends LINGER_STEPS steps after the force vanished, and once no node is
-            # left inside the wall it started in (at most LINGER_OUT times longer)
-            while zero_run < LINGER_STEPS or (lifted and zero_run < LINGER_OUT * LINGER_STEPS
-                                              and lift_c.any()):
-                k += 1
-                n_steps += 1
-                if n_steps > max_steps:
-                    raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
-                                       f"of {h:.3g} s")
-                fk = Fk[-1]
-                qf = C[0] * qd_ + C[1] * vd_ + C[3] * fk
-                vf = C[2] * qd_ + C[0] * vd_ + C[5] * fk
-                b = g0c + Wd @ qf
-                if lifted:
-                    b += lift_c
-                if moving_qs:
-                    b += Wn @ _free(qn0, vn0, omega_all[n_dyn:], k * h)[0]
-                lam_new, active, _, w = _lcp(D, b, active, None, factors)
-                fk1 = Wd.T @ lam_new
-                qd_ = qf + C[4] * fk1
-                vd_ = vf + C[6] * fk1
-                pen = max(pen, float(-w.min()))
-                if lifted:   # a kept penetration follows its node out of the wall, never back in
-                    np.minimum(lift_c, np.maximum(lift_c - w, 0.0), out=lift_c)
-                    Lifts.append(lift_c.copy())
-                Qs.append(qd_)
-                Vs.append(vd_)
-                Ls.append(lam_new)
-                Fk.append(fk1)
-                lam = lam_new
-                zero_run = zero_run + 1 if not lam.any() else 0
+            Q, V, Lm, FK, LIFTS, zero_run, taken, pen = _segment(
+                steps, qd_, vd_, qn0, vn0, lift_c, lifted, moving_qs, max_steps - n_steps, pen, h)
+            n_steps += taken
+            if taken and n_steps > max_steps:
+                raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
+                                   f"of {h:.3g} s")
+            k = Q.shape[0] - 1
             if lift_c.any():
                 notes.append(f"{np.count_nonzero(lift_c)} candidates are still up to "
                              f"{lift_c.max():.3g} m inside the wall they started in, "
                              f"{zero_run} steps after the force vanished")
             # the checks of the segment, in one pass: mid-step gaps (force linear over each
             # step), other boundary nodes near the wall, the energy split
-            Q, V, Lm, FK = (np.array(x) for x in (Qs, Vs, Ls, Fk))
             seg_t = t + h * np.arange(k + 1)
             QM = mid_c * Q[:-1] + mid_a0 * V[:-1] + mid_fk * FK[:-1] + mid_fk1 * FK[1:]
             GM = g0c + QM @ Wd.T + 0.5 * (Lm[:-1] + Lm[1:]) @ R
             if lifted:
-                GM += np.array(Lifts[:-1])
+                GM += LIFTS[:-1]
             if moving_qs:
                 QN = np.array([_free(qn0, vn0, omega_all[n_dyn:], tau)[0] for tau in seg_t - t])
                 GM += 0.5 * (QN[:-1] + QN[1:]) @ Wn.T   # (the mid-step free motion, to O(h^2))
@@ -600,8 +572,8 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
             t_seg_end = ts[-1]
             seg_f = np.ascontiguousarray(fs.T)
             qn_end, vn_end = _forced_quasi_static(qn0, vn0, omega_all[n_dyn:], Wn, seg_t, seg_f)
-            q = np.concatenate([qd_, qn_end])
-            v = np.concatenate([vd_, vn_end])
+            q = np.concatenate([Q[-1], qn_end])
+            v = np.concatenate([V[-1], vn_end])
             t = t_seg_end
             T_all.append(seg_t)
             F_all.append(seg_f)
@@ -617,6 +589,78 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     return dict(t=tt, force=ff, episodes=episodes, pen=pen, pen_mid=pen_mid, rho=rho, h=h, N=N,
                 r_size=r_max, R=R, energy=energy,
                 penetrating=penetrating, backend=flex["backend"])
+
+
+#: Rows of a segment's arrays at first (doubled whenever the compiled stepping fills them).
+_SEGMENT_ROWS = 512
+
+
+class _Steps:
+    """What `_steps.segment_steps` needs of one contact solve: its matrices, contiguous, and
+    the LCP's factor buffers (D is the same for every step of the solve)."""
+
+    def __init__(self, C, D, Wd, Wn, g0c, omega_n):
+        n_c = D.shape[0]
+        self.C = np.ascontiguousarray(np.stack(C[:7]), dtype=np.float64)
+        self.D = np.ascontiguousarray(D, dtype=np.float64)
+        self.Wd = np.ascontiguousarray(Wd, dtype=np.float64)
+        self.Wn = np.ascontiguousarray(Wn, dtype=np.float64)
+        self.g0c = np.ascontiguousarray(g0c, dtype=np.float64)
+        self.omega_n = np.ascontiguousarray(omega_n, dtype=np.float64)
+        self.active = np.zeros(n_c, dtype=bool)
+        self.factor = (np.empty((n_c, n_c)), np.zeros(n_c, dtype=bool), np.zeros(1, np.int64))
+
+
+def _segment(steps, qd0, vd0, qn0, vn0, lift_c, lifted, moving_qs, steps_left, pen, h):
+    """One contact segment's steps (`_steps.segment_steps`, the NNLS fallback of the LCP here):
+    (Q, V, Lm, FK, LIFTS, steps after the force vanished, steps taken, penetration).
+
+    Rows 0..k of Q, V (dynamic modes), Lm (forces), FK (modal forces) and LIFTS
+    (kept penetrations, when `lifted`) are the segment's grid. `lift_c` is
+    updated in place. More than `steps_left` steps: taken = steps_left + 1.
+    """
+    n_c, n_dyn = steps.Wd.shape
+    cap = _SEGMENT_ROWS
+    Q, V, FK = np.empty((cap + 1, n_dyn)), np.empty((cap + 1, n_dyn)), np.empty((cap + 1, n_dyn))
+    Lm = np.empty((cap + 1, n_c))
+    LIFTS = np.empty((cap + 1 if lifted else 1, n_c))
+    Q[0], V[0], FK[0], Lm[0], LIFTS[0] = qd0, vd0, 0.0, 0.0, lift_c
+    state = np.zeros(3, dtype=np.int64)
+    pen_a = np.array([float(pen)])
+    steps.active[:] = False
+    lam_given, b_out = np.zeros(n_c), np.zeros(n_c)
+    use_given = False
+    qn0 = np.ascontiguousarray(qn0, dtype=np.float64)
+    vn0 = np.ascontiguousarray(vn0, dtype=np.float64)
+    while True:
+        status = _steps.segment_steps(
+            steps.C, steps.D, steps.Wd, steps.Wn, steps.g0c, qn0, vn0, steps.omega_n, float(h),
+            lifted, moving_qs, lift_c, Q, V, Lm, FK, LIFTS, state, pen_a, LINGER_STEPS,
+            LINGER_OUT, int(steps_left), tol.LCP_MAX_ITER, tol.LCP_RTOL, lam_given, use_given,
+            b_out, steps.active, *steps.factor)
+        use_given = False
+        if status == _steps.DONE:
+            break
+        if status == _steps.OUT_OF_STEPS:
+            state[2] += 1
+            break
+        if status == _steps.FULL:          # twice the rows, the state kept
+            grown = []
+            for A in (Q, V, FK, Lm, LIFTS):
+                if A.shape[0] == 1:
+                    grown.append(A)
+                    continue
+                B = np.empty((2 * (A.shape[0] - 1) + 1, A.shape[1]))
+                B[:A.shape[0]] = A
+                grown.append(B)
+            Q, V, FK, Lm, LIFTS = grown
+        else:                               # NEEDS_NNLS: this step's forces, then on
+            lam_given = _lcp_nnls(steps.D, b_out)
+            use_given = True
+    k = int(state[0])
+    rows = slice(0, k + 1)
+    return (Q[rows], V[rows], Lm[rows], FK[rows], LIFTS[rows] if lifted else LIFTS,
+            int(state[1]), int(state[2]), float(pen_a[0]))
 
 
 def _free(q, v, omega, tau):
