@@ -33,6 +33,7 @@ def test_overview_draws_the_detail_and_the_envelope():
     fig = plot_signal_overview(s, "nose", t_detail=5.0, shade=[(0.0, 0.6)])
     a1, a2 = fig.axes
     assert a1.get_xlim() == (0.0, 5.0)
+    assert a2.get_xlim() == (0.0, 600.0)    # the whole record, no autoscale margins
     assert len(a1.lines) == 3 and max(len(line.get_xdata()) for line in a1.lines) == 1001
     assert len(a2.collections) == 3        # one band per component, not 120001 points
     with pytest.raises(ValueError, match="t_detail must be after the first sample"):

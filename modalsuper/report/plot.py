@@ -248,6 +248,7 @@ def plot_signal_overview(signals: Signals, name: str, *, t_detail, shade=(), n_b
         ax.set_ylabel(f"{signals.quantity} ({signals.units})")
         ax.grid(True, alpha=0.3)
     a1.set_xlim(signals.t[0], t_detail)
+    a2.set_xlim(signals.t[0], signals.t[-1])   # the record, without the autoscale's margins
     a1.set_xlabel(f"time (s), first {t_detail:.3g} s")
     a2.set_xlabel("time (s), whole record (min/max envelope)")
     _title(a1, f"sensor {name}: {signals.quantity}" + (" (contact shaded)" if shade else ""))
