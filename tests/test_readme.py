@@ -19,6 +19,17 @@ def test_readme_has_the_two_setup_commands():
     assert any(b.strip() == "python -m pytest" for b in bash)
 
 
+def test_ci_installs_as_the_readme_says():
+    """.ci/run runs command 1's install steps (everything before ``modalsuper demo``)."""
+    bash = re.findall(r"```bash\n(.*?)```", README.read_text(), flags=re.S)
+    command = next(b for b in bash if "modalsuper demo" in b).strip()
+    steps = [s.strip() for s in command.split("&&") if "modalsuper demo" not in s]
+    assert any("pip install -e" in s for s in steps) and any("compileall" in s for s in steps)
+    ci = (README.parent / ".ci" / "run").read_text().splitlines()
+    for step in steps:
+        assert step in (line.strip() for line in ci), step
+
+
 @pytest.mark.gmsh
 def test_readme_python_example_runs(capsys, tmp_path, monkeypatch):
     pytest.importorskip("gmsh")
