@@ -60,13 +60,39 @@ def test_workers_draw_the_same_pictures_as_the_caller(tmp_path):
 
 def test_a_worker_that_dies_loses_no_figure(tmp_path):
     tasks = _tasks()
-    tasks[1] = ("dies.png", _dies_in_a_worker, ([1.0, 2.0],), dict(n=2))
+    tasks[0] = ("dies.png", _dies_in_a_worker, ([1.0, 2.0],), dict(n=2))   # a worker's first
     job = start_figures(tasks, tmp_path, workers=2)
     written, errors = job.wait()
     assert written == [t[0] for t in tasks] and errors == []
     assert len(job.notes) == 1 and "exit code 3" in job.notes[0]
     assert all((tmp_path / t[0]).stat().st_size > 0 for t in tasks)
     assert job.wait() == (written, errors)          # collected once, returned again
+
+
+def _slow_in_a_worker(log, *args, **kwargs):
+    """A frequency table, after 0.4 s in a worker; who drew it goes to the file `log`."""
+    import time
+
+    if os.getpid() != PARENT:
+        time.sleep(0.4)
+    with open(log, "a") as f:
+        f.write(f"{args[0][-1]} {'caller' if os.getpid() == PARENT else 'worker'}\n")
+    return plot_frequency_table(*args, **kwargs)
+
+
+def test_the_caller_draws_from_the_back_while_it_waits(tmp_path):
+    """`wait` does not idle: the caller takes tasks from the back of the list until it meets
+    the worker; every figure is drawn once, and the result is in task order."""
+    log = tmp_path / "who.txt"
+    tasks = [(f"t{k}.png", _slow_in_a_worker, (log, [1.0, 2.0, 3.0 + k]), dict(n=3))
+             for k in range(8)]
+    job = start_figures(tasks, tmp_path, workers=1)
+    assert job.wait() == ([t[0] for t in tasks], [])
+    who = dict(line.split() for line in log.read_text().splitlines())
+    assert sorted(who) == sorted(str(3.0 + k) for k in range(8))       # each drawn once
+    by_caller = sorted(float(k) - 3.0 for k, w in who.items() if w == "caller")
+    assert by_caller and len(by_caller) < 8
+    assert by_caller == list(range(8 - len(by_caller), 8))             # from the back
 
 
 def test_a_failing_figure_is_reported_in_task_order_and_the_others_written(tmp_path):

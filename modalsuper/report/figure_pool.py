@@ -1,11 +1,14 @@
 """Figures written by forked worker processes while the caller goes on (`start_figures`).
 
 A demo writes some thirty figures, and matplotlib draws each one in a single
-thread. `start_figures` splits the figure tasks of `save_figures` over a few
+thread. `start_figures` hands the figure tasks of `save_figures` to a few
 forked worker processes and returns at once; the caller writes its other
 files (the motion, the VTU, the HDF5 results) meanwhile, then collects the
 result with `FigureJob.wait`. On a 2-core machine this overlaps the figures
-with the rest of the writing instead of adding them to it.
+with the rest of the writing instead of adding them to it. The tasks are
+claimed one at a time from a list the processes share: the workers take them
+from the front, and the caller, once in `wait`, draws from the back until the
+two meet, instead of waiting idle for the last figures.
 
 The workers are forked (the task arguments are inherited, never pickled); on a
 platform without ``fork``, or with ``workers=0``, the figures are drawn by the
@@ -52,10 +55,41 @@ def _timed(tasks, directory, dpi):
     return written, errors, time.perf_counter() - t0
 
 
-def _worker(tasks, directory, dpi, conn):
-    """Child: draw `tasks`, send ``(written, errors, seconds)`` back."""
+class _Claims:
+    """Indices into one task list, claimed one at a time from the front (the forked workers)
+    and from the back (the caller, in `FigureJob.wait`), in memory the forks share."""
+
+    def __init__(self, ctx, n):
+        self._lock = ctx.Lock()
+        self._ends = ctx.RawArray("q", [0, n])
+        self._owner = ctx.RawArray("b", n)           # claimant + 1 per task, 0: unclaimed
+
+    def take(self, who, back=False):
+        """The next task index for claimant `who` (an int >= 0), or None when none is left."""
+        with self._lock:
+            lo, hi = self._ends
+            if lo >= hi:
+                return None
+            i = hi - 1 if back else lo
+            self._ends[1 if back else 0] = i if back else lo + 1
+            self._owner[i] = who + 1
+            return i
+
+    def owned_by(self, who):
+        return [i for i, o in enumerate(self._owner) if o == who + 1]
+
+
+def _claimed(tasks, claims, who, back=False):
+    """The tasks `who` claims, one by one, until none is left (lazily: `save_figures` draws
+    each before the next is claimed)."""
+    while (i := claims.take(who, back)) is not None:
+        yield tasks[i]
+
+
+def _worker(tasks, claims, k, directory, dpi, conn):
+    """Child `k`: draw the tasks it claims, send ``(written, errors, seconds)`` back."""
     try:
-        conn.send(_timed(tasks, directory, dpi))
+        conn.send(_timed(_claimed(tasks, claims, k), directory, dpi))
     finally:
         conn.close()
 
@@ -68,33 +102,32 @@ class FigureJob:
     workers : int
         Worker processes started (0: drawn by the caller in `wait`).
     notes : list of str
-        After `wait`: what went wrong with a worker (its share was drawn by
-        the caller instead); empty when all went well.
+        After `wait`: what went wrong with a worker (the figures it had
+        claimed were drawn by the caller instead); empty when all went well.
     seconds : float or None
-        After `wait`: the longest time one process spent drawing its share
-        (the figures' wall time when the workers ran side by side), s.
+        After `wait`: the longest time one process (a worker, or the caller
+        in `wait`) spent drawing its figures (the figures' wall time when they
+        ran side by side), s.
     """
 
     def __init__(self, tasks, directory, dpi, workers):
         self._tasks = list(tasks)
         self._directory = Path(directory)
         self._dpi = dpi
-        self._shares, self._procs, self._result = [], [], None
+        self._procs, self._result, self._claims = [], None, None
         self.notes = []
         self.seconds = None
         self.workers = 0
         if workers > 0 and len(self._tasks) > 1:
             ctx = multiprocessing.get_context("fork")
             n = min(workers, len(self._tasks))
+            self._claims = _Claims(ctx, len(self._tasks))
             for k in range(n):
-                share = list(range(k, len(self._tasks), n))   # alternate: each gets every kind
                 recv, send = ctx.Pipe(duplex=False)
                 p = ctx.Process(target=_worker, daemon=True, name=f"modalsuper-figures-{k}",
-                                args=([self._tasks[i] for i in share], self._directory, dpi,
-                                      send))
+                                args=(self._tasks, self._claims, k, self._directory, dpi, send))
                 p.start()
                 send.close()
-                self._shares.append(share)
                 self._procs.append((p, recv))
             self.workers = n
 
@@ -105,7 +138,7 @@ class FigureJob:
                 p.terminate()
             p.join()
             recv.close()
-        self._procs, self._shares = [], []
+        self._procs = []
         self._result = ([], [])
 
     def wait(self):
@@ -124,8 +157,15 @@ class FigureJob:
             written, errors, self.seconds = _timed(self._tasks, self._directory, self._dpi)
             self._result = (written, errors)
             return self._result
+        # the caller draws too, from the back of the list, until it meets the workers
+        me = len(self._procs)
         done, errors, seconds = set(), [], []
-        for share, (p, recv) in zip(self._shares, self._procs):
+        written, errs, secs = _timed(_claimed(self._tasks, self._claims, me, back=True),
+                                     self._directory, self._dpi)
+        done.update(written)
+        errors.extend(errs)
+        seconds.append(secs)
+        for k, (p, recv) in enumerate(self._procs):
             got = None
             try:
                 got = recv.recv()
@@ -134,9 +174,10 @@ class FigureJob:
             recv.close()
             p.join()
             if got is None or p.exitcode != 0:
+                mine = self._claims.owned_by(k)
                 self.notes.append(f"figure worker {p.name} ended with exit code {p.exitcode}: "
-                                  f"its {len(share)} figures were drawn by the main process")
-                got = _timed([self._tasks[i] for i in share], self._directory, self._dpi)
+                                  f"its {len(mine)} figures were drawn by the main process")
+                got = _timed([self._tasks[i] for i in mine], self._directory, self._dpi)
             written, errs, secs = got
             done.update(written)
             errors.extend(errs)
