@@ -64,6 +64,26 @@ def test_python_dash_m_and_version():
     assert r.returncode == 0 and r.stdout.startswith("modalsuper ")
 
 
+def test_entry_exits_with_the_code_after_the_exit_handlers(tmp_path):
+    """The console script's quick exit (`modalsuper.cli.entry`) keeps main's exit code, runs
+    the atexit handlers and flushes what was printed, also for a user error (code 2)."""
+    code = ("import atexit, sys\n"
+            "atexit.register(lambda: print('handler ran'))\n"
+            "print('buffered', end='')\n"
+            "sys.argv = ['modalsuper'] + sys.argv[1:]\n"
+            "from modalsuper.cli import entry\n"
+            "entry()\n"
+            "print('not reached')\n")
+    ok = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.startswith("buffered") and "usage: modalsuper" in ok.stdout
+    assert ok.stdout.rstrip().endswith("handler ran") and "not reached" not in ok.stdout
+    bad = subprocess.run([sys.executable, "-c", code, "modes", str(tmp_path / "none.msh")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "modalsuper modes:" in bad.stderr
+    assert bad.stdout.endswith("handler ran\n")
+
+
 def test_progress_only_on_a_terminal_or_when_asked(mesh_file, capsys):
     args = ["modes", str(mesh_file), "--n-modes", "3", "--no-cache"]
     assert main(args) == 0  # pytest's stderr is not a terminal: no progress lines

@@ -81,13 +81,17 @@ def _slow_in_a_worker(log, *args, **kwargs):
 
 
 def test_the_caller_draws_from_the_back_while_it_waits(tmp_path):
-    """`wait` does not idle: the caller takes tasks from the back of the list until it meets
-    the worker; every figure is drawn once, and the result is in task order."""
+    """`help` (and `wait`, which helps first) does not idle: the caller takes tasks from the
+    back of the list until it meets the worker; every figure is drawn once, and the result is
+    in task order."""
     log = tmp_path / "who.txt"
     tasks = [(f"t{k}.png", _slow_in_a_worker, (log, [1.0, 2.0, 3.0 + k]), dict(n=3))
              for k in range(8)]
     job = start_figures(tasks, tmp_path, workers=1)
+    job.help()                                      # returns once nothing is left to claim
+    assert (tmp_path / "t7.png").is_file()          # the last task: the caller's first
     assert job.wait() == ([t[0] for t in tasks], [])
+    job.help()                                      # collected: nothing more to do
     who = dict(line.split() for line in log.read_text().splitlines())
     assert sorted(who) == sorted(str(3.0 + k) for k in range(8))       # each drawn once
     by_caller = sorted(float(k) - 3.0 for k, w in who.items() if w == "caller")

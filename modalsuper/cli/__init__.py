@@ -1,5 +1,5 @@
 """Command-line interface: ``modalsuper <command>``; see `main`."""
 
-from .main import main
+from .main import entry, main
 
-__all__ = ["main"]
+__all__ = ["main", "entry"]

@@ -54,6 +54,33 @@ def main(argv=None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The ``modalsuper`` console script: `main`, then exit with its code, quickly.
+
+    After a normal return the exit handlers run (`atexit`: logging, temporary
+    folders, multiprocessing's children) and the standard streams are flushed,
+    then the process ends with ``os._exit``, skipping the interpreter's own
+    finalisation: tearing down every module and object one by one took
+    0.3-0.4 s after ``modalsuper demo --quick`` (7 s), 0.1 s after a bare
+    import. An exception (a bug's traceback, ``SystemExit`` from ``--help``)
+    leaves the normal way, as does a Python without ``atexit._run_exitfuncs``.
+    """
+    import atexit
+    import os
+
+    code = main()
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit_handlers is None:   # pragma: no cover - not CPython
+        sys.exit(code)
+    run_exit_handlers()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):   # closed or replaced streams
+            pass
+    os._exit(code)
+
+
 #: What counts as the user's error at the command line (exit 2, one line).
 USER_ERRORS = (ModalsuperError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
                PermissionError, UnicodeDecodeError)
@@ -68,4 +95,4 @@ def _one_line(exc) -> str:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -114,7 +114,7 @@ class FigureJob:
         self._tasks = list(tasks)
         self._directory = Path(directory)
         self._dpi = dpi
-        self._procs, self._result, self._claims = [], None, None
+        self._procs, self._result, self._claims, self._helped = [], None, None, []
         self.notes = []
         self.seconds = None
         self.workers = 0
@@ -141,6 +141,19 @@ class FigureJob:
         self._procs = []
         self._result = ([], [])
 
+    def help(self) -> None:
+        """Draw figures in the caller, from the back of the list, until none is left to claim.
+
+        The workers go on with theirs; `wait` collects everything (and helps
+        first). A caller with nothing else to do calls this instead of
+        waiting idle, e.g. before it waits for something else. Without
+        workers, after `cancel` or once collected: nothing.
+        """
+        if not self._procs or self._result is not None:
+            return
+        self._helped.append(_timed(_claimed(self._tasks, self._claims, len(self._procs),
+                                            back=True), self._directory, self._dpi))
+
     def wait(self):
         """Wait for the workers; ``(written, errors)`` as `save_figures` returns them.
 
@@ -157,14 +170,12 @@ class FigureJob:
             written, errors, self.seconds = _timed(self._tasks, self._directory, self._dpi)
             self._result = (written, errors)
             return self._result
-        # the caller draws too, from the back of the list, until it meets the workers
-        me = len(self._procs)
-        done, errors, seconds = set(), [], []
-        written, errs, secs = _timed(_claimed(self._tasks, self._claims, me, back=True),
-                                     self._directory, self._dpi)
-        done.update(written)
-        errors.extend(errs)
-        seconds.append(secs)
+        self.help()   # the caller draws too, from the back of the list, until it meets the workers
+        done, errors = set(), []
+        for written, errs, _ in self._helped:
+            done.update(written)
+            errors.extend(errs)
+        seconds = [sum(secs for _, _, secs in self._helped)]
         for k, (p, recv) in enumerate(self._procs):
             got = None
             try:

@@ -362,6 +362,9 @@ def _write_own_and_wait(runs, out, config, figures, own, pending, jobs):
         motion[v] = _write_variant(runs[v], v, out, config, figures)
         t_vtu += runs[v].summary["timings_s"]["export"]
         t_motion += time.perf_counter() - ts - runs[v].summary["timings_s"]["export"]
+    for job, _ in jobs.values():   # this process's figures left unclaimed, then the worker
+        if hasattr(job, "help"):
+            job.help()
     t1 = time.perf_counter()
     for v, call in pending.items():
         runs[v], motion[v], job = call.wait()
