@@ -126,13 +126,15 @@ def test_an_interrupted_figure_write_keeps_the_earlier_file(tmp_path, monkeypatc
     path = save_figure(fig, tmp_path / "f.png")
     before = path.read_bytes()
 
-    def broken(target, **kwargs):
+    def broken(fig, target, dpi):      # interrupted half-way through writing the PNG
         with open(target, "wb") as fh:
             fh.write(b"\x89PNG half")
         raise KeyboardInterrupt
 
+    from modalsuper.report import _figures
+
     fig2 = plot_frequency_table([5.0, 6.0, 7.0], n=3)
-    monkeypatch.setattr(fig2, "savefig", broken)
+    monkeypatch.setattr(_figures, "_write_png", broken)
     with pytest.raises(KeyboardInterrupt):
         save_figure(fig2, path)
     assert path.read_bytes() == before

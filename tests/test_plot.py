@@ -258,6 +258,32 @@ def test_save_draws_with_its_settings_and_restores_them(tmp_path, signals):
     assert matplotlib.rcParams["text.hinting"] == before
 
 
+@pytest.mark.parametrize("transparent", [False, True])
+def test_save_png_is_what_matplotlib_writes(tmp_path, signals, transparent):
+    """Oracle: the figure as matplotlib's own savefig writes it, pixel for pixel (drawn under
+    the same settings); an opaque figure is stored as RGB, a transparent one keeps alpha."""
+    import matplotlib
+    from matplotlib.image import imread
+    from PIL import Image
+
+    from modalsuper.report._figures import SAVE_RC
+
+    fig = plot_signals(signals, "tail")
+    if transparent:
+        fig.patch.set_alpha(0.0)
+    ours = save_figure(fig, tmp_path / "ours.png", dpi=73)
+    with matplotlib.rc_context(SAVE_RC):
+        fig.savefig(tmp_path / "theirs.png", dpi=73)
+    a, b = imread(ours), imread(tmp_path / "theirs.png")
+    with Image.open(ours) as im:
+        assert im.mode == ("RGBA" if transparent else "RGB")
+        assert im.info["dpi"] == pytest.approx((73, 73), abs=0.01)
+    assert a.shape[:2] == b.shape[:2] == (int(3.5 * 73), int(7.0 * 73))
+    np.testing.assert_array_equal(a[..., :3], b[..., :3])
+    if transparent:
+        np.testing.assert_array_equal(a[..., 3], b[..., 3])
+
+
 def test_save_bad_inputs(tmp_path, signals):
     fig = plot_signals(signals, "tail")
     with pytest.raises(ValueError, match=r"path must end in one of \['.png', '.svg'\]"):

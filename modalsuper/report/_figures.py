@@ -193,10 +193,43 @@ def save_figure(fig, path, *, dpi=100) -> Path:
         FigureCanvasAgg(fig)
     import matplotlib
 
-    extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if fmt == "png" else {}
-    with atomic_path(path) as tmp, matplotlib.rc_context(SAVE_RC):
-        fig.savefig(tmp, dpi=dpi, format=fmt, **extra)   # interrupted: no half-written figure
+    with atomic_path(path) as tmp, matplotlib.rc_context(SAVE_RC):   # no half-written figure
+        if fmt == "png":
+            _write_png(fig, tmp, dpi)
+        else:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
     return path
+
+
+def _write_png(fig, path, dpi):
+    """`fig` as a PNG at `dpi`: drawn by Agg to raw RGBA, written as RGB when it is opaque.
+
+    The alpha channel of an opaque figure is all 255, and leaving it out halved
+    zlib's time (10 against 20 ms for a 750 x 600 demo figure) for files 10 %
+    smaller. A figure with transparency, or a raw buffer of an unexpected
+    size, is written as matplotlib writes it.
+    """
+    import io
+
+    import matplotlib
+    from PIL import Image, PngImagePlugin
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=dpi, format="raw")
+    w, h = (int(x) for x in fig.get_size_inches() * dpi)   # as Agg sizes its canvas
+    raw = np.frombuffer(buf.getbuffer(), dtype=np.uint8)
+    if raw.size != w * h * 4:
+        fig.savefig(path, dpi=dpi, format="png",
+                    pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
+        return
+    rgba = raw.reshape(h, w, 4)
+    opaque = bool((rgba[:, :, 3] == 255).all())
+    image = Image.fromarray(np.ascontiguousarray(rgba[:, :, :3]) if opaque else rgba)
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, "
+                              "https://matplotlib.org/")
+    image.save(path, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(dpi, dpi),
+               pnginfo=info)
 
 
 def save_figures(tasks, directory, *, reuse=True, on_error="raise", dpi=100):
