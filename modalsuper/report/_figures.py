@@ -204,10 +204,10 @@ def save_figure(fig, path, *, dpi=100) -> Path:
 def _write_png(fig, path, dpi):
     """`fig` as a PNG at `dpi`: drawn by Agg to raw RGBA, written as RGB when it is opaque.
 
-    The alpha channel of an opaque figure is all 255, and leaving it out halved
-    zlib's time (10 against 20 ms for a 750 x 600 demo figure) for files 10 %
-    smaller. A figure with transparency, or a raw buffer of an unexpected
-    size, is written as matplotlib writes it.
+    The alpha channel of an opaque figure is all 255; without it a 750 x 600
+    demo figure took 10.7 instead of 12.5 ms to encode (conversion included,
+    best of 30) and its file is 10 % smaller. A figure with transparency, or a
+    raw buffer of an unexpected size, is written as matplotlib writes it.
     """
     import io
 
@@ -222,9 +222,9 @@ def _write_png(fig, path, dpi):
         fig.savefig(path, dpi=dpi, format="png",
                     pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
         return
-    rgba = raw.reshape(h, w, 4)
-    opaque = bool((rgba[:, :, 3] == 255).all())
-    image = Image.fromarray(np.ascontiguousarray(rgba[:, :, :3]) if opaque else rgba)
+    image = Image.frombuffer("RGBA", (w, h), buf.getbuffer(), "raw", "RGBA", 0, 1)
+    if raw.reshape(h, w, 4)[:, :, 3].min() == 255:      # opaque
+        image = image.convert("RGB")
     info = PngImagePlugin.PngInfo()
     info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, "
                               "https://matplotlib.org/")
