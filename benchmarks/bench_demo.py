@@ -47,7 +47,8 @@ TARGETS = {("cold", "wall"): 60.0, ("second", "wall"): 15.0, ("quick", "wall"): 
 #: Stage columns, in pipeline order (each variant's, summed), then the writes.
 STAGES = ("body", "assemble", "modes", "contact", "response", "tumbling", "spectra",
           "conservation", "export")
-WRITES = ("write_vtu", "write_h5", "write_motion", "write_figures", "write_figures_wait",
+WRITES = ("write_vtu", "write_h5", "write_motion", "write_figures", "write_figures_span",
+          "write_figures_wait",
           "variant_worker_wait", "run", "write")
 
 
@@ -173,7 +174,9 @@ def main(argv=None):
             break
         r = rows[-1]
         print(f"{kind:14s} wall {r['wall']:6.1f} s  total {r['total']:6.1f} s  figures "
-              f"{r.get('write_figures', float('nan')):5.1f} s  load {r['load1']:.1f}", flush=True)
+              f"{r.get('write_figures', float('nan')):5.1f} s (span "
+              f"{r.get('write_figures_span', float('nan')):4.1f} s)  load {r['load1']:.1f}",
+              flush=True)
     fig_rows = (figure_rows(args.runs, env["MODALSUPER_CACHE_DIR"])
                 if args.figures and failure is None else [])
 
@@ -186,7 +189,7 @@ def main(argv=None):
     summary = ["| run | quantity | min | median | max | target | met |", "|---|---|---|---|---|---|---|"]
     for (kind, q), (lo, med, hi) in rng.items():
         lim = TARGETS.get((kind, q))
-        if lim is not None or q in ("wall", "write_figures"):
+        if lim is not None or q in ("wall", "write_figures", "write_figures_span"):
             summary.append(f"| {kind} | {q} | {lo:.2f} | {med:.2f} | {hi:.2f} | "
                            f"{'' if lim is None else f'<= {lim:g}'} | "
                            f"{'' if lim is None else ('yes' if med <= lim else 'no')} |")
@@ -216,7 +219,11 @@ def main(argv=None):
           "Seconds. `wall`: the whole process (start-up and imports included); `run`: the wall "
           "time of `run_and_write_demo` (`startup` is `wall - run`); `total`: the sum of the "
           "stages in summary.json, both processes (the two variants run side by side, so it is "
-          "more than `run`); stages summed over the two variants; `load1`: the machine's "
+          "more than `run`); stages summed over the two variants; `write_figures`: the figures' "
+          "drawing time summed over the processes that draw them, `write_figures_span`: the "
+          "wall time from the first figure begun to the last written (they are drawn beside "
+          "the rest of the run), `write_figures_wait`: what the main process waited for them "
+          "at the end; `load1`: the machine's "
           "1-minute load average before the run (2 cores; above 2 the run shared them).",
           "", *lines, "", *([f"Stopped early: {failure.splitlines()[0]}", ""] if failure else []),
           "## Ranges and targets (warm-ups left out)", "", *summary, "",

@@ -208,6 +208,17 @@ def test_total_time_counts_each_stage_once(summary):
     assert t["total"] == pytest.approx(stages + t["write"] - t["write_vtu"], rel=1e-9, abs=1e-9)
 
 
+def test_figure_span_covers_the_longest_figure_process(summary):
+    """``write_figures_span`` runs from the first figure begun to the last written, over the
+    processes that draw them side by side: within the run, and at least the longer of the two
+    variants' figure jobs (``write_figures`` sums them), so at least half their sum."""
+    t = summary["timings_s"]
+    if not summary["figures"]:
+        pytest.skip("no figures in this run")
+    assert 0 < t["write_figures_span"] <= t["run"]
+    assert t["write_figures_span"] >= 0.5 * t["write_figures"] * (1 - 1e-9)
+
+
 def test_results_h5(demo_out, summary):
     h5py = pytest.importorskip("h5py")
     with h5py.File(demo_out / "results.h5", "r") as f:

@@ -49,10 +49,21 @@ def default_workers() -> int:
 
 
 def _timed(tasks, directory, dpi):
-    """``(written, errors, seconds)`` of `save_figures` on `tasks`."""
+    """``(written, errors, seconds, span)`` of `save_figures` on `tasks`: `span` is the
+    `time.perf_counter` when the first task was taken and when the last was written (None
+    when there was none; the clock is the machine's, the same in every process)."""
+    first = []
+
+    def stamped():
+        for task in tasks:
+            if not first:
+                first.append(time.perf_counter())
+            yield task
+
     t0 = time.perf_counter()
-    written, errors = save_figures(tasks, directory, on_error="collect", dpi=dpi)
-    return written, errors, time.perf_counter() - t0
+    written, errors = save_figures(stamped(), directory, on_error="collect", dpi=dpi)
+    t1 = time.perf_counter()
+    return written, errors, t1 - t0, ((first[0], t1) if first else None)
 
 
 class _Claims:
@@ -87,7 +98,7 @@ def _claimed(tasks, claims, who, back=False):
 
 
 def _worker(tasks, claims, k, directory, dpi, conn):
-    """Child `k`: draw the tasks it claims, send ``(written, errors, seconds)`` back."""
+    """Child `k`: draw the tasks it claims, send ``(written, errors, seconds, span)`` back."""
     try:
         conn.send(_timed(_claimed(tasks, claims, k), directory, dpi))
     finally:
@@ -108,6 +119,9 @@ class FigureJob:
         After `wait`: the longest time one process (a worker, or the caller
         in `wait`) spent drawing its figures (the figures' wall time when they
         ran side by side), s.
+    span : (float, float) or None
+        After `wait`: the `time.perf_counter` at which the first figure was
+        begun and the last one written, over all processes (None: no figure).
     """
 
     def __init__(self, tasks, directory, dpi, workers):
@@ -117,6 +131,7 @@ class FigureJob:
         self._procs, self._result, self._claims, self._helped = [], None, None, []
         self.notes = []
         self.seconds = None
+        self.span = None
         self.workers = 0
         if workers > 0 and len(self._tasks) > 1:
             ctx = multiprocessing.get_context("fork")
@@ -167,15 +182,17 @@ class FigureJob:
         if self._result is not None:
             return self._result
         if not self._procs:
-            written, errors, self.seconds = _timed(self._tasks, self._directory, self._dpi)
+            written, errors, self.seconds, self.span = _timed(self._tasks, self._directory,
+                                                              self._dpi)
             self._result = (written, errors)
             return self._result
         self.help()   # the caller draws too, from the back of the list, until it meets the workers
         done, errors = set(), []
-        for written, errs, _ in self._helped:
+        spans = [h[3] for h in self._helped]
+        for written, errs, _, _ in self._helped:
             done.update(written)
             errors.extend(errs)
-        seconds = [sum(secs for _, _, secs in self._helped)]
+        seconds = [sum(h[2] for h in self._helped)]
         for k, (p, recv) in enumerate(self._procs):
             got = None
             try:
@@ -189,11 +206,14 @@ class FigureJob:
                 self.notes.append(f"figure worker {p.name} ended with exit code {p.exitcode}: "
                                   f"its {len(mine)} figures were drawn by the main process")
                 got = _timed([self._tasks[i] for i in mine], self._directory, self._dpi)
-            written, errs, secs = got
+            written, errs, secs, span = got
             done.update(written)
             errors.extend(errs)
             seconds.append(secs)
+            spans.append(span)
         self.seconds = max(seconds)
+        spans = [sp for sp in spans if sp is not None]
+        self.span = (min(a for a, _ in spans), max(b for _, b in spans)) if spans else None
         written = [t[0] for t in self._tasks if t[0] in done]
         order = {t[0]: i for i, t in enumerate(self._tasks)}
         errors.sort(key=lambda e: order.get(e.split(":", 1)[0], len(order)))

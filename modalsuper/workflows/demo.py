@@ -162,9 +162,11 @@ Written, with every other file of the demo, by
     writes the constrained horse's; its VTU is in that variant's
     ``export``, its motion's time in ``motion.constrained.timings_s``),
     ``write_figures`` (the drawing time of the
-    figure processes, summed), ``write_figures_wait`` (what this process
-    waited for them), ``variant_worker_wait`` (what it waited for the
-    worker's variant after its own) and ``figure_workers``.
+    figure processes, summed), ``write_figures_span`` (the wall time from the
+    first figure begun to the last written, in whichever process: they are
+    drawn beside the rest of the run), ``write_figures_wait`` (what this
+    process waited for them at the end), ``variant_worker_wait`` (what it
+    waited for the worker's variant after its own) and ``figure_workers``.
 ``figures``
     File names under ``figures/`` (empty when `modalsuper.report.plot` is not
     available; ``figures_note`` says why).

@@ -164,8 +164,9 @@ def _start_figures(runs, fig_dir, workers=None):
 
 
 def _collect_figures(jobs):
-    """(files, note, seconds, workers) of started figure jobs [(FigureJob or None, note), ...]."""
-    files, parts, seconds, workers = [], [], 0.0, 0
+    """(files, note, seconds, workers, span) of started figure jobs [(FigureJob or None,
+    note), ...]: span, s, from the first figure begun to the last written, over all jobs."""
+    files, parts, seconds, workers, spans = [], [], 0.0, 0, []
     for job, note in jobs:
         if job is None:
             if note and note not in parts:
@@ -176,10 +177,13 @@ def _collect_figures(jobs):
         parts += job.notes
         seconds += job.seconds or 0.0
         workers = max(workers, job.workers)
+        if getattr(job, "span", None) is not None:
+            spans.append(job.span)
         if errors:
             parts.append("modalsuper.report.plot failed on " + "; ".join(errors)
                          + "; figures incomplete")
-    return files, ("; ".join(parts) or None), seconds, workers
+    span = (max(b for _, b in spans) - min(a for a, _ in spans)) if spans else 0.0
+    return files, ("; ".join(parts) or None), seconds, workers, span
 
 
 def tumble_snapshots(intervals, period, t_end):
@@ -311,9 +315,9 @@ _VTU_NAMES = {"constrained": "body.vtu", "free": "body_free.vtu"}
 class _Drawn:
     """Figures a variant worker has drawn, with a `FigureJob`'s interface for `_collect_figures`."""
 
-    def __init__(self, written, errors, notes, seconds, workers):
+    def __init__(self, written, errors, notes, seconds, workers, span=None):
         self._result = (written, errors)
-        self.notes, self.seconds, self.workers = notes, seconds, workers
+        self.notes, self.seconds, self.workers, self.span = notes, seconds, workers, span
 
     def wait(self):
         return self._result
@@ -349,7 +353,7 @@ def _variant_worker(v, config, out, cache, cache_dir, figures, progress):
     if job is None:
         return r, motion, (None, note)
     written, errors = job.wait()
-    return r, motion, (_Drawn(written, errors, job.notes, job.seconds, 1), note)
+    return r, motion, (_Drawn(written, errors, job.notes, job.seconds, 1, job.span), note)
 
 
 def _write_own_and_wait(runs, out, config, figures, own, pending, jobs):
@@ -398,7 +402,7 @@ def _write_files(runs, out, config, figures, pending=None, t_start=None):
         motion, t_vtu, t_motion, t1, t2, t3 = _write_own_and_wait(runs, out, config, figures,
                                                                   own, pending, jobs)
         # in variant order, each job's files in task order: the report's order
-        fig_files, fig_note, fig_seconds, fig_workers = _collect_figures(
+        fig_files, fig_note, fig_seconds, fig_workers, fig_span = _collect_figures(
             [jobs[v] for v in VARIANTS if v in jobs])
     except BaseException:    # no figure worker goes on drawing into a folder that goes
         for job, _ in jobs.values():
@@ -427,7 +431,8 @@ def _write_files(runs, out, config, figures, pending=None, t_start=None):
     # after this process's own writing; variant_worker_wait: the wait for the worker)
     summary["timings_s"].update(write=time.perf_counter() - t0 - (t2 - t1), write_vtu=t_vtu,
                                 write_h5=t3 - t2, write_motion=t_motion,
-                                write_figures=fig_seconds, write_figures_wait=t4 - t3,
+                                write_figures=fig_seconds, write_figures_span=fig_span,
+                                write_figures_wait=t4 - t3,
                                 figure_workers=fig_workers, variant_worker_wait=t2 - t1)
     # the variants' totals include their VTU export (write_vtu): count it once
     summary["timings_s"]["total"] = (sum(runs[v].summary["timings_s"]["total"]
