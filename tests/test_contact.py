@@ -280,3 +280,24 @@ def test_stepping_resumes_after_full_rows_and_after_the_nnls_fallback(rod, monke
     np.testing.assert_array_equal(nnls.t, ref.t)
     np.testing.assert_allclose(nnls.force, ref.force, rtol=0, atol=1e-9 * ref.force.max())
     assert nnls.impulse == pytest.approx(ref.impulse, rel=1e-9)
+
+
+def test_lcp_checks_its_inputs_and_keeps_factors_of_its_own_matrix():
+    """The compiled pivoting does not check indices: solve_lcp does. A factors dict used with
+    another D of the same size gives that D's answer (the kept factor is dropped)."""
+    D = np.array([[2.0, 1.0], [1.0, 2.0]])
+    b = np.array([-1.0, -1.0])
+    for args, match in [((D, b[:1]), r"D must be a finite \(1, 1\) matrix"),
+                        ((D, b.reshape(2, 1)), "b must be a 1-D array"),
+                        ((D * np.nan, b), "D must be a finite"),
+                        ((D, b, np.ones(3, bool)), r"active must have shape \(2,\)")]:
+        with pytest.raises(ValueError, match=match):
+            solve_lcp(*args)
+    with pytest.raises(ValueError, match="max_iter must be an integer >= 0"):
+        solve_lcp(D, b, max_iter=-1)
+    factors = {}
+    lam1, _, _ = solve_lcp(D, b, factors=factors)
+    D2 = np.array([[4.0, 0.0], [0.0, 1.0]])
+    lam2, _, _ = solve_lcp(D2, b, factors=factors)
+    np.testing.assert_allclose(lam1, [1 / 3, 1 / 3], rtol=1e-14)
+    np.testing.assert_allclose(lam2, [0.25, 1.0], rtol=1e-14)

@@ -362,6 +362,9 @@ def test_contact_arguments(bar, other):
             RigidWall(0.1, candidates=np.array([10 ** 6])), bar.model, cache=False)
     _raises(ContactError, r"the contact did not end within max_steps=2 steps of .* s",
             solve_contact, bar.basis, wall, bar.model, max_steps=2, cache=False)
+    for bad in (0, 2.5, True, float("inf"), 2**63):
+        _raises(InputError, r"max_steps must be an integer from 1 to 2\*\*62, got ",
+                solve_contact, bar.basis, wall, bar.model, max_steps=bad, cache=False)
 
 
 def test_contact_candidates_that_stay_too_few(bar, monkeypatch):

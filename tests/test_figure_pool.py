@@ -70,11 +70,18 @@ def test_a_worker_that_dies_loses_no_figure(tmp_path):
 
 
 def _slow_in_a_worker(log, *args, **kwargs):
-    """A frequency table, after 0.4 s in a worker; who drew it goes to the file `log`."""
+    """A frequency table, after 0.4 s in a worker; who drew it goes to the file `log`. The
+    caller draws only once the worker has begun (its flag file exists)."""
     import time
 
+    flag = log.with_suffix(".started")
     if os.getpid() != PARENT:
+        flag.touch()
         time.sleep(0.4)
+    else:
+        t0 = time.monotonic()
+        while not flag.exists() and time.monotonic() - t0 < 30.0:
+            time.sleep(0.01)
     with open(log, "a") as f:
         f.write(f"{args[0][-1]} {'caller' if os.getpid() == PARENT else 'worker'}\n")
     return plot_frequency_table(*args, **kwargs)
@@ -97,6 +104,38 @@ def test_the_caller_draws_from_the_back_while_it_waits(tmp_path):
     by_caller = sorted(float(k) - 3.0 for k, w in who.items() if w == "caller")
     assert by_caller and len(by_caller) < 8
     assert by_caller == list(range(8 - len(by_caller), 8))             # from the back
+
+
+_CLAIMS = []
+
+
+def _dies_holding_the_lock(*args, **kwargs):
+    if os.getpid() != PARENT:
+        _CLAIMS[0]._lock.acquire()
+        os._exit(5)
+    return plot_frequency_table(*args, **kwargs)
+
+
+def test_a_worker_that_dies_holding_the_lock_loses_no_figure(tmp_path, monkeypatch):
+    """The lock of the task list stays taken when its holder dies: the caller notices (a
+    timeout and a dead worker), stops the workers and draws every figure itself."""
+    from modalsuper.report import figure_pool
+
+    init = figure_pool._Claims.__init__
+
+    def recorded(self, ctx, n):
+        init(self, ctx, n)
+        _CLAIMS[:] = [self]
+
+    monkeypatch.setattr(figure_pool._Claims, "__init__", recorded)
+    monkeypatch.setattr(figure_pool, "_LOCK_TIMEOUT", 0.2)
+    tasks = _tasks()
+    tasks[0] = ("dies.png", _dies_holding_the_lock, ([1.0, 2.0],), dict(n=2))
+    job = start_figures(tasks, tmp_path, workers=1)
+    written, errors = job.wait()
+    assert written == [t[0] for t in tasks] and errors == []
+    assert len(job.notes) == 1 and "died holding the task list's lock" in job.notes[0]
+    assert all((tmp_path / t[0]).stat().st_size > 0 for t in tasks)
 
 
 def test_a_failing_figure_is_reported_in_task_order_and_the_others_written(tmp_path):

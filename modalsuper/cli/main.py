@@ -64,6 +64,9 @@ def entry() -> None:
     0.3-0.4 s after ``modalsuper demo --quick`` (7 s), 0.1 s after a bare
     import. An exception (a bug's traceback, ``SystemExit`` from ``--help``)
     leaves the normal way, as does a Python without ``atexit._run_exitfuncs``.
+    Threads are not joined (``os._exit`` ends them): the commands start none
+    that outlive them (the sweep closes its Dask client first); a command that
+    does must join its threads before it returns.
     """
     import atexit
     import os

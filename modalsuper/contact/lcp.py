@@ -20,6 +20,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .. import tolerances as tol
+from ..errors import InputError
 from ._steps import lcp_pivot
 
 __all__ = ["solve_lcp"]
@@ -40,9 +41,9 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
         Pivoting passes before the NNLS fallback (default
         `tolerances.LCP_MAX_ITER`).
     factors : dict, optional
-        Kept by the caller between calls with the same D: it holds the
-        Cholesky factor of the last active block of D, reused while the active
-        set stays the same (a contact step's active set rarely changes).
+        Kept by the caller between calls: it holds the Cholesky factor of the
+        last active block of D, reused while D and the active set stay the
+        same (a contact step's active set rarely changes).
 
     Returns
     -------
@@ -53,6 +54,12 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
     n_iter : int
         Pivoting passes (``-1`` when the NNLS fallback was used).
 
+    Raises
+    ------
+    ValueError
+        `b` is not a 1-D finite array, `D` not a finite (n, n) matrix, `active`
+        not of shape (n,), or `max_iter` not an integer >= 0.
+
     Examples
     --------
     >>> import numpy as np
@@ -61,8 +68,29 @@ def solve_lcp(D, b, active=None, *, max_iter=None, factors=None):
     >>> lam.round(12).tolist(), active.tolist()
     ([0.5, 0.0], [True, False])
     """
+    D, b, active, max_iter = _checked(D, b, active, max_iter)
     lam, active, it, _ = _solve(D, b, active, max_iter, factors)
     return lam, active, it
+
+
+def _checked(D, b, active, max_iter):
+    """The inputs of `solve_lcp`, checked: the compiled pivoting does not check its indices."""
+    b = np.asarray(b, dtype=np.float64)
+    D = np.asarray(D, dtype=np.float64)
+    if b.ndim != 1 or not np.all(np.isfinite(b)):
+        raise InputError(f"b must be a 1-D array of finite gaps, got shape {b.shape}")
+    n = b.size
+    if D.shape != (n, n) or not np.all(np.isfinite(D)):
+        raise InputError(f"D must be a finite ({n}, {n}) matrix for b of size {n}, got shape "
+                         f"{D.shape}")
+    if active is not None:
+        active = np.asarray(active)
+        if active.shape != (n,):
+            raise InputError(f"active must have shape ({n},) as b, got {active.shape}")
+    if max_iter is not None and (isinstance(max_iter, bool) or not isinstance(
+            max_iter, (int, np.integer)) or max_iter < 0):
+        raise InputError(f"max_iter must be an integer >= 0, got {max_iter!r}")
+    return D, b, active, max_iter
 
 
 def _solve(D, b, active, max_iter, factors):
@@ -72,11 +100,12 @@ def _solve(D, b, active, max_iter, factors):
     n = b.size
     max_iter = tol.LCP_MAX_ITER if max_iter is None else int(max_iter)
     A = (b < 0) if active is None else np.array(active, dtype=bool, copy=True)
-    buffers = factors.get("pivot") if factors is not None else None
-    if buffers is None or buffers[0].shape != (n, n):
-        buffers = (np.empty((n, n)), np.zeros(n, dtype=bool), np.zeros(1, dtype=np.int64))
+    kept = factors.get("pivot") if factors is not None else None
+    if kept is None or not np.array_equal(kept[0], D):   # a factor of this D only
+        kept = (D.copy(), np.empty((n, n)), np.zeros(n, dtype=bool), np.zeros(1, dtype=np.int64))
         if factors is not None:
-            factors["pivot"] = buffers
+            factors["pivot"] = kept
+    buffers = kept[1:]
     lam, w = np.empty(n), np.empty(n)
     it = lcp_pivot(D, b, A, max_iter, tol.LCP_RTOL, lam, w, *buffers)
     if it >= 0:

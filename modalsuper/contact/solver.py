@@ -179,7 +179,7 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
     backend : str, optional
         Sparse Cholesky backend for the residual flexibility.
     max_steps : int, optional
-        Limit on contact steps over all episodes.
+        Limit on contact steps over all episodes (1 to 2**62).
     cache : bool, optional
         Keep the inertia-relief flexibility at the candidates on disk
         (`contact_flexibility`), so that a second solve on the same body and
@@ -234,6 +234,10 @@ def solve_contact(basis, wall, model, *, t_end=None, backend=None, max_steps=400
         t_end = float(t_end)
         if not (np.isfinite(t_end) and t_end > 0):
             raise InputError(f"t_end must be a finite time > 0 in s, got {t_end!r}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or \
+            not 1 <= max_steps <= 2**62:
+        raise InputError(f"max_steps must be an integer from 1 to 2**62, got {max_steps!r}")
+    max_steps = int(max_steps)
     with one_blas_thread():   # blocks of a few hundred: threads cost more than they give
         return _solve_contact(basis, wall, model, t_end, backend, max_steps, cache, cache_dir,
                               q_init, qd_init, offset)

@@ -7,13 +7,17 @@ files (the motion, the VTU, the HDF5 results) meanwhile, then collects the
 result with `FigureJob.wait`. On a 2-core machine this overlaps the figures
 with the rest of the writing instead of adding them to it. The tasks are
 claimed one at a time from a list the processes share: the workers take them
-from the front, and the caller, once in `wait`, draws from the back until the
-two meet, instead of waiting idle for the last figures.
+from the front, and the caller, in `FigureJob.help` or `FigureJob.wait` (which
+helps first), draws from the back until the two meet, instead of waiting idle
+for the last figures.
 
 The workers are forked (the task arguments are inherited, never pickled); on a
 platform without ``fork``, or with ``workers=0``, the figures are drawn by the
 caller itself in `wait`. A worker that dies (killed, out of memory) loses no
-figure: `wait` draws its share in the caller and says so in `FigureJob.notes`.
+figure: `wait` draws the figures it had claimed in the caller and says so in
+`FigureJob.notes`; one that died holding the list's lock (a window of
+microseconds) leaves the lock taken, and then the caller stops every worker
+and draws all the figures itself.
 
 >>> import tempfile
 >>> from modalsuper.report.plot import plot_frequency_table
@@ -68,16 +72,21 @@ def _timed(tasks, directory, dpi):
 
 class _Claims:
     """Indices into one task list, claimed one at a time from the front (the forked workers)
-    and from the back (the caller, in `FigureJob.wait`), in memory the forks share."""
+    and from the back (the caller, in `FigureJob.help`), in memory the forks share."""
 
     def __init__(self, ctx, n):
         self._lock = ctx.Lock()
         self._ends = ctx.RawArray("q", [0, n])
-        self._owner = ctx.RawArray("b", n)           # claimant + 1 per task, 0: unclaimed
+        self._owner = ctx.RawArray("i", n)           # claimant + 1 per task, 0: unclaimed
 
-    def take(self, who, back=False):
-        """The next task index for claimant `who` (an int >= 0), or None when none is left."""
-        with self._lock:
+    def take(self, who, back=False, timeout=None):
+        """The next task index for claimant `who` (an int >= 0), or None when none is left.
+
+        With a `timeout` (s): `_LockLost` when the lock could not be had in that
+        time (its holder may have died inside it)."""
+        if not self._lock.acquire(timeout=-1 if timeout is None else timeout):
+            raise _LockLost
+        try:
             lo, hi = self._ends
             if lo >= hi:
                 return None
@@ -85,15 +94,40 @@ class _Claims:
             self._ends[1 if back else 0] = i if back else lo + 1
             self._owner[i] = who + 1
             return i
+        finally:
+            self._lock.release()
 
     def owned_by(self, who):
         return [i for i, o in enumerate(self._owner) if o == who + 1]
 
 
-def _claimed(tasks, claims, who, back=False):
+class _LockLost(Exception):
+    """The task list's lock stayed taken (`_Claims.take`)."""
+
+
+#: Seconds the caller waits for the task list's lock before it checks its workers; each
+#: claim holds it for microseconds.
+_LOCK_TIMEOUT = 2.0
+
+
+def _claimed(tasks, claims, who, back=False, alive=None):
     """The tasks `who` claims, one by one, until none is left (lazily: `save_figures` draws
-    each before the next is claimed)."""
-    while (i := claims.take(who, back)) is not None:
+    each before the next is claimed). `alive`: a callable that says whether every worker is
+    still running; given, a lock held past `_LOCK_TIMEOUT` while one is not raises `_LockLost`
+    (the workers themselves wait without limit: the caller stops them then)."""
+    while True:
+        if alive is None:
+            i = claims.take(who, back)
+        else:
+            while True:
+                try:
+                    i = claims.take(who, back, timeout=_LOCK_TIMEOUT)
+                    break
+                except _LockLost:
+                    if not alive():
+                        raise
+        if i is None:
+            return
         yield tasks[i]
 
 
@@ -166,8 +200,20 @@ class FigureJob:
         """
         if not self._procs or self._result is not None:
             return
-        self._helped.append(_timed(_claimed(self._tasks, self._claims, len(self._procs),
-                                            back=True), self._directory, self._dpi))
+        try:
+            self._helped.append(_timed(
+                _claimed(self._tasks, self._claims, len(self._procs), back=True,
+                         alive=lambda: all(p.is_alive() or p.exitcode == 0
+                                           for p, _ in self._procs)),
+                self._directory, self._dpi))
+        except _LockLost:   # a worker died holding the lock: no claim can be trusted
+            dead = [p.name for p, _ in self._procs if not p.is_alive() and p.exitcode != 0]
+            self.cancel()
+            written, errors, self.seconds, self.span = _timed(self._tasks, self._directory,
+                                                              self._dpi)
+            self.notes.append(f"figure worker {', '.join(dead)} died holding the task list's "
+                              "lock: every figure was drawn by the main process")
+            self._result = (written, errors)
 
     def wait(self):
         """Wait for the workers; ``(written, errors)`` as `save_figures` returns them.
@@ -187,6 +233,8 @@ class FigureJob:
             self._result = (written, errors)
             return self._result
         self.help()   # the caller draws too, from the back of the list, until it meets the workers
+        if self._result is not None:   # help() drew everything (a worker died in the lock)
+            return self._result
         done, errors = set(), []
         spans = [h[3] for h in self._helped]
         for written, errs, _, _ in self._helped:
