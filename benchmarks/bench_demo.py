@@ -221,8 +221,10 @@ def main(argv=None):
           "stages in summary.json, both processes (the two variants run side by side, so it is "
           "more than `run`); stages summed over the two variants; `write_figures`: the figures' "
           "drawing time summed over the processes that draw them, `write_figures_span`: the "
-          "wall time from the first figure begun to the last written (they are drawn beside "
-          "the rest of the run), `write_figures_wait`: what the main process waited for them "
+          "wall time during which figures were being drawn (each variant's figure job from "
+          "its first figure begun to its last written, and the union of the two; they are "
+          "drawn beside the rest of the run), `write_figures_wait`: what the main process "
+          "waited for them "
           "at the end; `load1`: the machine's "
           "1-minute load average before the run (2 cores; above 2 the run shared them).",
           "", *lines, "", *([f"Stopped early: {failure.splitlines()[0]}", ""] if failure else []),

@@ -209,14 +209,14 @@ def test_total_time_counts_each_stage_once(summary):
 
 
 def test_figure_span_covers_the_longest_figure_process(summary):
-    """``write_figures_span`` runs from the first figure begun to the last written, over the
-    processes that draw them side by side: within the run, and at least the longer of the two
-    variants' figure jobs (``write_figures`` sums them), so at least half their sum."""
+    """``write_figures_span`` is the wall time during which a figure job was drawing (the
+    union of the two variants' jobs): within the run, and at least the longer of the two jobs
+    (``write_figures`` sums them), so at least half their sum."""
     t = summary["timings_s"]
     if not summary["figures"]:
         pytest.skip("no figures in this run")
     assert 0 < t["write_figures_span"] <= t["run"]
-    assert t["write_figures_span"] >= 0.5 * t["write_figures"] * (1 - 1e-9)
+    assert t["write_figures_span"] >= 0.5 * t["write_figures"] - 1e-3
 
 
 def test_results_h5(demo_out, summary):
@@ -296,3 +296,24 @@ if __name__ == "__main__":
     ap.add_argument("--regenerate", metavar="REASON", required=True,
                     help="why the reference changes (stored in the file)")
     _regenerate(ap.parse_args().regenerate)
+
+
+def test_figure_span_is_the_union_of_the_jobs_spans():
+    """`_collect_figures`' span: disjoint jobs add, overlapping ones count once."""
+    from modalsuper.workflows.demo_output import _collect_figures
+
+    class Job:
+        notes, workers = [], 1
+
+        def __init__(self, span):
+            self.span, self.seconds = span, span[1] - span[0]
+
+        def wait(self):
+            return [], []
+
+    def span(*spans):
+        return _collect_figures([(Job(s), None) for s in spans] + [(None, "off")])[4]
+
+    assert span((0.0, 2.0), (5.0, 7.0)) == pytest.approx(4.0)
+    assert span((1.0, 3.0), (0.0, 2.0)) == pytest.approx(3.0)
+    assert span((0.0, 4.0), (1.0, 3.0)) == pytest.approx(4.0)

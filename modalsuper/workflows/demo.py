@@ -162,9 +162,10 @@ Written, with every other file of the demo, by
     writes the constrained horse's; its VTU is in that variant's
     ``export``, its motion's time in ``motion.constrained.timings_s``),
     ``write_figures`` (the drawing time of the
-    figure processes, summed), ``write_figures_span`` (the wall time from the
-    first figure begun to the last written, in whichever process: they are
-    drawn beside the rest of the run), ``write_figures_wait`` (what this
+    figure processes, summed), ``write_figures_span`` (the wall time during
+    which figures were being drawn, in whichever process: each variant's
+    figure job from its first figure begun to its last written, and the union
+    of the two; they are drawn beside the rest of the run), ``write_figures_wait`` (what this
     process waited for them at the end), ``variant_worker_wait`` (what it
     waited for the worker's variant after its own) and ``figure_workers``.
 ``figures``

@@ -165,7 +165,8 @@ def _start_figures(runs, fig_dir, workers=None):
 
 def _collect_figures(jobs):
     """(files, note, seconds, workers, span) of started figure jobs [(FigureJob or None,
-    note), ...]: span, s, from the first figure begun to the last written, over all jobs."""
+    note), ...]: span, s, the wall time during which a job was drawing (the union of the
+    jobs' spans, each from its first figure begun to its last written)."""
     files, parts, seconds, workers, spans = [], [], 0.0, 0, []
     for job, note in jobs:
         if job is None:
@@ -182,7 +183,10 @@ def _collect_figures(jobs):
         if errors:
             parts.append("modalsuper.report.plot failed on " + "; ".join(errors)
                          + "; figures incomplete")
-    span = (max(b for _, b in spans) - min(a for a, _ in spans)) if spans else 0.0
+    span, end = 0.0, -np.inf          # the union of the jobs' spans: time spent drawing
+    for a, b in sorted(spans):
+        span += max(0.0, b - max(a, end))
+        end = max(end, b)
     return files, ("; ".join(parts) or None), seconds, workers, span
 
 
