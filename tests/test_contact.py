@@ -264,14 +264,14 @@ def test_stepping_resumes_after_full_rows_and_after_the_nnls_fallback(rod, monke
     """`_steps.segment_steps` stops when its rows are full and when a step's LCP needs NNLS;
     resumed, it gives the same contact: bit for bit after full rows (3 rows at first instead of
     512, so doubled many times), to 1e-9 of the peak with every step's LCP solved by NNLS."""
-    import modalsuper.contact.solver as solver
     from modalsuper import tolerances
+    from modalsuper.contact import _steps
 
     model, basis = rod
     wall = RigidWall(V, gap=0.003)
     ref = solve_contact(basis, wall, model, cache=False)
     assert ref.info["n_steps"] > 512
-    monkeypatch.setattr(solver, "_SEGMENT_ROWS", 3)
+    monkeypatch.setattr(_steps, "SEGMENT_ROWS", 3)
     small = solve_contact(basis, wall, model, cache=False)
     np.testing.assert_array_equal(small.t, ref.t)
     np.testing.assert_array_equal(small.force, ref.force)

@@ -1,7 +1,9 @@
-"""numba kernels of the contact stepping: the LCP of one step and a contact segment's steps.
+"""The contact stepping compiled: the LCP of one step and a contact segment's steps.
 
-Arrays in, arrays out, no validation (`contact.lcp` and `contact.solver` check
-and prepare the inputs). The segment's steps were a Python loop of some twenty
+The numba kernels take arrays in and give arrays out, without validation
+(`contact.lcp` and `contact.solver` check and prepare the inputs); `Steps`
+holds a solve's inputs for them and `run_segment` drives `segment_steps`
+through one segment (growing its arrays, the NNLS fallback in Python). The segment's steps were a Python loop of some twenty
 numpy calls and one LCP per step; the demo's 16 contacts take about 8400
 steps, which cost 1.6 s in Python.
 
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import tolerances as tol
 from .._numba import NJIT, njit
 
 #: `segment_steps` return codes.
@@ -260,3 +263,82 @@ def segment_steps(C, D, Wd, Wn, g0c, qn0, vn0, omega_n, h, lifted, moving_qs, li
         zero_run = 0 if any_force else zero_run + 1
     state[0], state[1], state[2] = k, zero_run, taken
     return status
+
+
+#: Rows of a segment's arrays at first (doubled whenever `segment_steps` fills them).
+SEGMENT_ROWS = 512
+
+
+class Steps:
+    """What `segment_steps` needs of one contact solve: its matrices, contiguous, and the
+    LCP's factor buffers (D is the same for every step of the solve)."""
+
+    def __init__(self, C, D, Wd, Wn, g0c, omega_n):
+        n_c = D.shape[0]
+        self.C = np.ascontiguousarray(np.stack(C[:7]), dtype=np.float64)
+        self.D = np.ascontiguousarray(D, dtype=np.float64)
+        self.Wd = np.ascontiguousarray(Wd, dtype=np.float64)
+        self.Wn = np.ascontiguousarray(Wn, dtype=np.float64)
+        self.g0c = np.ascontiguousarray(g0c, dtype=np.float64)
+        self.omega_n = np.ascontiguousarray(omega_n, dtype=np.float64)
+        self.active = np.zeros(n_c, dtype=bool)
+        self.factor = (np.empty((n_c, n_c)), np.zeros(n_c, dtype=bool), np.zeros(1, np.int64))
+
+
+def run_segment(steps, qd0, vd0, qn0, vn0, lift_c, lifted, moving_qs, steps_left, pen, h,
+                linger, linger_out):
+    """One contact segment's steps (`segment_steps`, the NNLS fallback of the LCP here):
+    (Q, V, Lm, FK, LIFTS, steps after the force vanished, steps taken, penetration).
+
+    Rows 0..k of Q, V (dynamic modes), Lm (forces), FK (modal forces) and LIFTS
+    (kept penetrations, when `lifted`) are the segment's grid. `lift_c` is
+    updated in place. More than `steps_left` steps: taken = steps_left + 1.
+    """
+    n_c, n_dyn = steps.Wd.shape
+    cap = SEGMENT_ROWS
+    Q, V, FK = np.empty((cap + 1, n_dyn)), np.empty((cap + 1, n_dyn)), np.empty((cap + 1, n_dyn))
+    Lm = np.empty((cap + 1, n_c))
+    LIFTS = np.empty((cap + 1 if lifted else 1, n_c))
+    Q[0], V[0], FK[0], Lm[0], LIFTS[0] = qd0, vd0, 0.0, 0.0, lift_c
+    state = np.zeros(3, dtype=np.int64)
+    pen_a = np.array([float(pen)])
+    steps.active[:] = False
+    lam_given, b_out = np.zeros(n_c), np.zeros(n_c)
+    use_given = False
+    qn0 = np.ascontiguousarray(qn0, dtype=np.float64)
+    vn0 = np.ascontiguousarray(vn0, dtype=np.float64)
+    while True:
+        status = segment_steps(
+            steps.C, steps.D, steps.Wd, steps.Wn, steps.g0c, qn0, vn0, steps.omega_n, float(h),
+            lifted, moving_qs, lift_c, Q, V, Lm, FK, LIFTS, state, pen_a, int(linger),
+            int(linger_out), int(steps_left), tol.LCP_MAX_ITER, tol.LCP_RTOL, lam_given,
+            use_given, b_out, steps.active, *steps.factor)
+        use_given = False
+        if status == DONE:
+            break
+        if status == OUT_OF_STEPS:
+            state[2] += 1
+            break
+        if status == FULL:          # twice the rows, the state kept
+            grown = []
+            for A in (Q, V, FK, Lm, LIFTS):
+                if A.shape[0] == 1:
+                    grown.append(A)
+                    continue
+                B = np.empty((2 * (A.shape[0] - 1) + 1, A.shape[1]))
+                B[:A.shape[0]] = A
+                grown.append(B)
+            Q, V, FK, Lm, LIFTS = grown
+        else:                               # NEEDS_NNLS: this step's forces, then on
+            lam_given = _nnls(steps.D, b_out)
+            use_given = True
+    k = int(state[0])
+    rows = slice(0, k + 1)
+    return (Q[rows], V[rows], Lm[rows], FK[rows], LIFTS[rows] if lifted else LIFTS,
+            int(state[1]), int(state[2]), float(pen_a[0]))
+
+
+def _nnls(D, b):
+    from .lcp import _nnls as nnls   # lcp imports this module: imported when needed
+
+    return nnls(D, b)

@@ -78,7 +78,6 @@ from ..validation import real_number
 from ..response import _kernels as kern
 from .flexibility import contact_flexibility, residual_flexibility
 from . import _steps
-from .lcp import _nnls as _lcp_nnls
 from .result import ContactResult, Episode
 from .wall import RigidWall, contact_time_estimate
 
@@ -502,7 +501,7 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     mid_c, _, mid_a0, a1, a2, _ = kern.trig_table(
         np.ascontiguousarray(omega_all[:n_dyn], dtype=np.float64), 0.5 * h)
     mid_fk, mid_fk1 = a1 - a2 / h, a2 / h
-    steps = _Steps(C, D, Wd, Wn, g0c, omega_all[n_dyn:])   # the compiled stepping's inputs
+    steps = _steps.Steps(C, D, Wd, Wn, g0c, omega_all[n_dyn:])   # the compiled stepping's inputs
     timings["contact_setup"] = timings.get("contact_setup", 0.0) + time.perf_counter() - t1
     t2 = time.perf_counter()
     with one_blas_thread():   # blocks of a few hundred: threads cost more than they give
@@ -539,8 +538,9 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
             qn0, vn0 = q[n_dyn:].copy(), v[n_dyn:].copy()
             moving_qs = bool(np.any(qn0) or np.any(vn0))   # free motion of the quasi-static modes
             lifted = bool(lift_c.any())
-            Q, V, Lm, FK, LIFTS, zero_run, taken, pen = _segment(
-                steps, qd_, vd_, qn0, vn0, lift_c, lifted, moving_qs, max_steps - n_steps, pen, h)
+            Q, V, Lm, FK, LIFTS, zero_run, taken, pen = _steps.run_segment(
+                steps, qd_, vd_, qn0, vn0, lift_c, lifted, moving_qs, max_steps - n_steps, pen, h,
+                LINGER_STEPS, LINGER_OUT)
             n_steps += taken
             if taken and n_steps > max_steps:
                 raise ContactError(f"the contact did not end within max_steps={max_steps} steps "
@@ -593,78 +593,6 @@ def _solve(basis, wall, model, nodes, band, Phi, omega_all, n_r, q_init, qd_init
     return dict(t=tt, force=ff, episodes=episodes, pen=pen, pen_mid=pen_mid, rho=rho, h=h, N=N,
                 r_size=r_max, R=R, energy=energy,
                 penetrating=penetrating, backend=flex["backend"])
-
-
-#: Rows of a segment's arrays at first (doubled whenever the compiled stepping fills them).
-_SEGMENT_ROWS = 512
-
-
-class _Steps:
-    """What `_steps.segment_steps` needs of one contact solve: its matrices, contiguous, and
-    the LCP's factor buffers (D is the same for every step of the solve)."""
-
-    def __init__(self, C, D, Wd, Wn, g0c, omega_n):
-        n_c = D.shape[0]
-        self.C = np.ascontiguousarray(np.stack(C[:7]), dtype=np.float64)
-        self.D = np.ascontiguousarray(D, dtype=np.float64)
-        self.Wd = np.ascontiguousarray(Wd, dtype=np.float64)
-        self.Wn = np.ascontiguousarray(Wn, dtype=np.float64)
-        self.g0c = np.ascontiguousarray(g0c, dtype=np.float64)
-        self.omega_n = np.ascontiguousarray(omega_n, dtype=np.float64)
-        self.active = np.zeros(n_c, dtype=bool)
-        self.factor = (np.empty((n_c, n_c)), np.zeros(n_c, dtype=bool), np.zeros(1, np.int64))
-
-
-def _segment(steps, qd0, vd0, qn0, vn0, lift_c, lifted, moving_qs, steps_left, pen, h):
-    """One contact segment's steps (`_steps.segment_steps`, the NNLS fallback of the LCP here):
-    (Q, V, Lm, FK, LIFTS, steps after the force vanished, steps taken, penetration).
-
-    Rows 0..k of Q, V (dynamic modes), Lm (forces), FK (modal forces) and LIFTS
-    (kept penetrations, when `lifted`) are the segment's grid. `lift_c` is
-    updated in place. More than `steps_left` steps: taken = steps_left + 1.
-    """
-    n_c, n_dyn = steps.Wd.shape
-    cap = _SEGMENT_ROWS
-    Q, V, FK = np.empty((cap + 1, n_dyn)), np.empty((cap + 1, n_dyn)), np.empty((cap + 1, n_dyn))
-    Lm = np.empty((cap + 1, n_c))
-    LIFTS = np.empty((cap + 1 if lifted else 1, n_c))
-    Q[0], V[0], FK[0], Lm[0], LIFTS[0] = qd0, vd0, 0.0, 0.0, lift_c
-    state = np.zeros(3, dtype=np.int64)
-    pen_a = np.array([float(pen)])
-    steps.active[:] = False
-    lam_given, b_out = np.zeros(n_c), np.zeros(n_c)
-    use_given = False
-    qn0 = np.ascontiguousarray(qn0, dtype=np.float64)
-    vn0 = np.ascontiguousarray(vn0, dtype=np.float64)
-    while True:
-        status = _steps.segment_steps(
-            steps.C, steps.D, steps.Wd, steps.Wn, steps.g0c, qn0, vn0, steps.omega_n, float(h),
-            lifted, moving_qs, lift_c, Q, V, Lm, FK, LIFTS, state, pen_a, LINGER_STEPS,
-            LINGER_OUT, int(steps_left), tol.LCP_MAX_ITER, tol.LCP_RTOL, lam_given, use_given,
-            b_out, steps.active, *steps.factor)
-        use_given = False
-        if status == _steps.DONE:
-            break
-        if status == _steps.OUT_OF_STEPS:
-            state[2] += 1
-            break
-        if status == _steps.FULL:          # twice the rows, the state kept
-            grown = []
-            for A in (Q, V, FK, Lm, LIFTS):
-                if A.shape[0] == 1:
-                    grown.append(A)
-                    continue
-                B = np.empty((2 * (A.shape[0] - 1) + 1, A.shape[1]))
-                B[:A.shape[0]] = A
-                grown.append(B)
-            Q, V, FK, Lm, LIFTS = grown
-        else:                               # NEEDS_NNLS: this step's forces, then on
-            lam_given = _lcp_nnls(steps.D, b_out)
-            use_given = True
-    k = int(state[0])
-    rows = slice(0, k + 1)
-    return (Q[rows], V[rows], Lm[rows], FK[rows], LIFTS[rows] if lifted else LIFTS,
-            int(state[1]), int(state[2]), float(pen_a[0]))
 
 
 def _free(q, v, omega, tau):
