@@ -38,7 +38,28 @@ def one_blas_thread():
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - a dependency; an optional speed-up
         return contextlib.nullcontext()
-    return threadpool_limits(1, user_api="blas")
+    return _limited(threadpool_limits)
+
+
+#: How many `one_blas_thread` contexts are open in this process (forks inherit it with the
+#: limit): inside one, another is free. threadpoolctl scans the loaded libraries at every
+#: call, 2 ms each, and the contact solver opens one per contact (28 in the quick demo's
+#: tumble, 0.06 s).
+_DEPTH = [0]
+
+
+@contextlib.contextmanager
+def _limited(threadpool_limits):
+    if _DEPTH[0]:
+        outer = contextlib.nullcontext()
+    else:
+        outer = threadpool_limits(1, user_api="blas")
+    with outer:
+        _DEPTH[0] += 1
+        try:
+            yield
+        finally:
+            _DEPTH[0] -= 1
 
 
 def blas_one_thread_call(fn):

@@ -44,3 +44,29 @@ def test_the_scene_workflows_run_with_one_blas_thread(monkeypatch):
         with pytest.raises(RuntimeError, match="stop here"):
             call()
     assert seen == [{1}, {1}]
+
+
+def test_nested_contexts_limit_once_and_restore_at_the_outermost(monkeypatch):
+    """Inside one `one_blas_thread`, another does not call threadpoolctl again (it scans the
+    loaded libraries every time); the outermost one restores the setting."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    np.ones((2, 2)) @ np.ones((2, 2))
+    before = {p["filepath"]: p["num_threads"] for p in threadpoolctl.threadpool_info()
+              if p["user_api"] == "blas"}
+    calls = []
+    real = threadpoolctl.threadpool_limits
+
+    def counted(*args, **kwargs):
+        calls.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(threadpoolctl, "threadpool_limits", counted)
+    with one_blas_thread():
+        with one_blas_thread():
+            inner = {p["num_threads"] for p in threadpoolctl.threadpool_info()
+                     if p["user_api"] == "blas"}
+        still = {p["num_threads"] for p in threadpoolctl.threadpool_info()
+                 if p["user_api"] == "blas"}
+    after = {p["filepath"]: p["num_threads"] for p in threadpoolctl.threadpool_info()
+             if p["user_api"] == "blas"}
+    assert len(calls) == 1 and inner == still == {1} and after == before
