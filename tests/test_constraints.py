@@ -176,15 +176,22 @@ def test_a_model_with_an_insert_survives_pickling_frozen_as_built():
 
 
 def test_a_basis_survives_pickling_read_only():
-    """ModalBasis.__setstate__: the arrays of an unpickled basis are read-only again."""
+    """ModalBasis.__setstate__: the arrays of an unpickled basis are read-only again, and the
+    derived `all_modes` ([phi0, phi], formed once, read-only) is not pickled."""
     import pickle
 
     from modalsuper.modal.basis import ModalBasis
 
     basis = ModalBasis.compute(FEModel.from_body(box_mesh(1.0, 0.3, 0.2, n=(2, 1, 1), order=2),
                                                  MAT), n_modes=4)
+    small = len(pickle.dumps(basis))
+    assert basis.all_modes is basis.all_modes                 # formed once
+    np.testing.assert_array_equal(basis.all_modes, np.hstack([basis.phi0, basis.phi]))
+    assert not basis.all_modes.flags.writeable
+    assert len(pickle.dumps(basis)) == small                  # derived: not pickled
     copy = pickle.loads(pickle.dumps(basis))
     for name in ("omega", "phi", "phi0", "mode_numbers"):
         np.testing.assert_array_equal(getattr(copy, name), getattr(basis, name))
         assert not getattr(copy, name).flags.writeable, name
     assert copy.rigid_labels == basis.rigid_labels and copy.info == basis.info
+    np.testing.assert_array_equal(copy.all_modes, basis.all_modes)

@@ -251,7 +251,7 @@ def _solve_contact(basis, wall, model, t_end, backend, max_steps, cache, cache_d
     t_est = contact_time_estimate(model, normal)
     reach = 3.0 * wall.speed * t_est
     horizon = t_end if t_end is not None else 100.0 * t_est
-    Phi = np.hstack([basis.phi0, basis.phi])
+    Phi = basis.all_modes
     n_r = basis.phi0.shape[1]
     omega_all = np.concatenate([np.zeros(n_r), basis.omega])
     body = model.body

@@ -217,8 +217,7 @@ class TumblingMotion:
             local = np.empty((n_p, 3, i_c.size + i_f.size))
             if i_c.size:
                 if rows is None:
-                    Phi = np.hstack([self._basis.phi0, self._basis.phi])
-                    rows = np.asarray(C @ Phi).reshape(n_p, 3, -1)
+                    rows = np.asarray(C @ self._basis.all_modes).reshape(n_p, 3, -1)
                 r = modal_response(self._basis, seg.contact.load, t[i_c] - seg.t0,
                                    q_init=seg.contact.q_init, qd_init=seg.contact.qd_init,
                                    derivatives=(order,))
@@ -256,7 +255,7 @@ class TumblingMotion:
         n = X.shape[0]
         u, v, el = (np.empty((n, 3, t.size)) for _ in range(3))
         n_r = basis.phi0.shape[1]
-        Phi_all = np.hstack([basis.phi0, basis.phi])
+        Phi_all = basis.all_modes
         for seg, i_c, i_f in self._pieces(t):
             if i_c.size:
                 r = modal_response(basis, seg.contact.load, t[i_c] - seg.t0,
@@ -463,7 +462,7 @@ def _handover(fr, contact, basis, model, nb):
     """Node positions at the start of the flight: floating frame minus linear theory, (n_b, 3)."""
     r = modal_response(basis, contact.load, [fr.t_start], q_init=contact.q_init,
                        qd_init=contact.qd_init, derivatives=(0,))
-    Phi_all = np.hstack([basis.phi0, basis.phi])
+    Phi_all = basis.all_modes
     X = model.body.points[nb]
     lin = X + (Phi_all @ np.asarray(r.q)[:, 0]).reshape(-1, 3)[nb]
     R0, _ = fr.rotation.at([0.0])
@@ -625,7 +624,7 @@ def tumbling_motion(basis, model, wall, contact=None, *, t_end, q_init=None, qd_
         qd_new = np.concatenate([qd_r, qd_e])
         n_new = Rw_new.T @ n
         d_new = d - float(n @ bw_new)
-        nodes_v = (np.hstack([basis.phi0, basis.phi]) @ qd_new).reshape(-1, 3)[nb] @ n_new
+        nodes_v = (basis.all_modes @ qd_new).reshape(-1, 3)[nb] @ n_new
         # the speed sets the contact's reach (candidates, band): the fastest normal motion
         speed = max(float(np.abs(nodes_v).max()), 1e-3 * wall.speed)
         wall_k = RigidWall(speed, normal=n_new, gap=0.0, dt=wall.dt,

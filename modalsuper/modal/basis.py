@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -524,6 +525,12 @@ class ModalBasis:
             a.setflags(write=False)
             object.__setattr__(self, name, a)
 
+    def __getstate__(self):
+        """Pickled without `all_modes` (derived; formed again on first use)."""
+        state = dict(self.__dict__)
+        state.pop("all_modes", None)
+        return state
+
     def __setstate__(self, state):
         """Unpickled (a basis sent between processes): its arrays read-only again."""
         self.__dict__.update(state)
@@ -531,6 +538,17 @@ class ModalBasis:
             getattr(self, name).setflags(write=False)
 
     # -- views ------------------------------------------------------------------
+    @cached_property
+    def all_modes(self) -> np.ndarray:
+        """H0 then the elastic modes, ``[phi0, phi]``: shape (n_dofs, n_rigid + n_modes).
+
+        Read-only, formed once: the contact solver and the tumbling body need
+        it at every contact (the demo horse's is 10 MB, 1.4 ms to form).
+        """
+        a = np.hstack([self.phi0, self.phi])
+        a.setflags(write=False)
+        return a
+
     @property
     def freq(self) -> np.ndarray:
         """Elastic frequencies in Hz, shape (n_modes,)."""
