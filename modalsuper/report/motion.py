@@ -49,6 +49,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from ..errors import InputError, InputTypeError
+from ._figures import save_figure
 from ..geometry.validate import boundary_faces
 
 __all__ = ["MotionFrames", "Wall", "outward_triangles", "nice_scale", "write_strip",
@@ -357,9 +358,7 @@ def write_strip(frames: MotionFrames, path, *, scale=None, dpi=100) -> Path:
     if frames.notes:
         fig.text(0.5 / W, 0.08 / H, "; ".join(frames.notes), fontsize=7, va="bottom",
                  color="0.3")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, format="png")
-    return path
+    return save_figure(fig, path, dpi=dpi)   # as the other figures: unhinted, zlib level 1
 
 
 def _check_frames(frames):
